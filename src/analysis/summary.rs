@@ -1,0 +1,103 @@
+//! `summary.json`: the outcome of one flight, for people and for scripts.
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+use crate::log::Event;
+
+/// The outcome of one flight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// `sequential`, `threads` or `processes`.
+    pub layout: String,
+    /// Control strategy flown.
+    pub strategy: String,
+    /// Seed of every random draw.
+    pub seed: u64,
+    /// Streaming state hash over every tick, 16 hex digits.
+    pub hash: String,
+    /// Ticks flown.
+    pub ticks: u64,
+    /// Number of drones.
+    pub drones: u32,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Minimum distance between two drone centres, m.
+    pub min_separation_m: f64,
+    /// The pair `[i, j]` at the minimum separation.
+    pub min_separation_pair: [u32; 2],
+    /// Time of the minimum separation, s.
+    pub min_separation_t_s: f64,
+    /// Minimum signed clearance to an obstacle surface, m (null without obstacles).
+    pub min_obstacle_clearance_m: Option<f64>,
+    /// Entries into d ≤ R_s (drone–drone and drone–obstacle).
+    pub rs_violations: u64,
+    /// Ticks with at least one pair within R_s.
+    pub rs_violation_ticks: u64,
+    /// RMS formation error |P_i − P_i^d| of live drones after `settle_s`, m.
+    pub rms_formation_error_m: f64,
+    /// RMS formation error of live drones over the whole run, m.
+    pub rms_formation_error_whole_m: f64,
+    /// Largest formation error of a live drone after `settle_s`, m.
+    pub max_formation_error_settled_m: f64,
+    /// Largest formation error among live drones at the last tick, m.
+    pub final_formation_error_m: f64,
+    /// Settling time excluded from the settled metrics, s.
+    pub settle_s: f64,
+    /// Drones lost during the run.
+    pub lost_drones: Vec<u32>,
+    /// Every event of the run, in tick order.
+    pub events: Vec<Event>,
+}
+
+impl Summary {
+    /// Write as pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "scenario          {} ({}, {} layout)", self.scenario, self.strategy, self.layout)?;
+        writeln!(
+            f,
+            "flight            {} drones, {} ticks, {:.2} s simulated, seed {}",
+            self.drones, self.ticks, self.duration_s, self.seed
+        )?;
+        writeln!(f, "state hash        {}", self.hash)?;
+        writeln!(
+            f,
+            "min separation    {:.3} m (drones {} and {}, t = {:.2} s)",
+            self.min_separation_m,
+            self.min_separation_pair[0],
+            self.min_separation_pair[1],
+            self.min_separation_t_s
+        )?;
+        match self.min_obstacle_clearance_m {
+            Some(c) => writeln!(f, "min clearance     {c:.3} m to an obstacle surface")?,
+            None => writeln!(f, "min clearance     no obstacles")?,
+        }
+        writeln!(
+            f,
+            "R_s violations    {} ({} ticks)",
+            self.rs_violations, self.rs_violation_ticks
+        )?;
+        writeln!(
+            f,
+            "formation error   RMS {:.4} m after {:.1} s (whole run {:.4} m), max {:.4} m, final {:.4} m",
+            self.rms_formation_error_m,
+            self.settle_s,
+            self.rms_formation_error_whole_m,
+            self.max_formation_error_settled_m,
+            self.final_formation_error_m
+        )?;
+        if !self.lost_drones.is_empty() {
+            writeln!(f, "lost drones       {:?}", self.lost_drones)?;
+        }
+        write!(f, "events            {}", self.events.len())
+    }
+}

@@ -1,0 +1,767 @@
+//! Scenario types (TOML via serde), defaults from the paper's Tables 1 and 2, and
+//! validation of everything before anything runs.
+//!
+//! A scenario file is refused as a whole at load time when any value is out of range:
+//! every error names the file, the field and the allowed range, so the hot loop can
+//! trust its inputs. Unknown fields are errors (`deny_unknown_fields`), so a typo never
+//! silently falls back to a default.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::strategy::Strategy;
+use crate::formation::Graph;
+use crate::msg::{MAX_DELAY_TICKS, MAX_DRONES, MAX_NEIGHBOURS};
+use crate::planning::{LeaderConfig, PlannerConfig};
+use crate::Vec3;
+
+/// Why a scenario could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Io {
+        /// The scenario file.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The file is not valid TOML for a scenario (syntax, unknown field, wrong type).
+    #[error("{path}: {message}")]
+    Parse {
+        /// The scenario file.
+        path: String,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    #[error("{path}: {field}: {message}")]
+    Invalid {
+        /// The scenario file.
+        path: String,
+        /// Dotted path of the offending field, e.g. `graph.edges[2]`.
+        field: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+}
+
+/// A validation failure before the file name is attached.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Invalid {
+    /// Dotted path of the offending field.
+    pub field: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl Invalid {
+    /// A failure of `field` with `message`.
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self { field: field.into(), message: message.into() }
+    }
+}
+
+/// Result of a validation step.
+pub type Check = Result<(), Invalid>;
+
+/// A whole scenario: the swarm, its controllers, the world and the show path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, used for the run directory.
+    pub name: String,
+    /// Free text describing the scenario.
+    #[serde(default)]
+    pub description: String,
+    /// Time stepping, seed and logging.
+    #[serde(default)]
+    pub simulation: SimulationConfig,
+    /// The quadrotor model (the paper's Table 1).
+    #[serde(default)]
+    pub drone: DroneConfig,
+    /// Controller gains and strategy (the paper's Table 2).
+    #[serde(default)]
+    pub control: ControlConfig,
+    /// The repulsive potential field.
+    #[serde(default)]
+    pub apf: ApfConfig,
+    /// The communication graph: undirected edges with weights a_ij, pinning gains b_i.
+    pub graph: GraphConfig,
+    /// The followers, in drone-id order: formation offsets and start positions.
+    pub drones: Vec<DroneSpec>,
+    /// Vertical cylindrical obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<Cylinder>,
+    /// The airspace box.
+    pub airspace: Airspace,
+    /// The virtual leader's path: explicit waypoints, degree, speed limits.
+    #[serde(default)]
+    pub leader: LeaderConfig,
+    /// When present, the leader's path is planned on a grid instead of `leader.waypoints`.
+    #[serde(default)]
+    pub planner: Option<PlannerConfig>,
+    /// Attitude disturbance D(t): constant bias plus sinusoid, per axis.
+    #[serde(default)]
+    pub disturbance: DisturbanceConfig,
+    /// Wind: mean plus Ornstein–Uhlenbeck gusts, a translational acceleration.
+    #[serde(default)]
+    pub wind: WindConfig,
+}
+
+/// Time stepping, seed and logging.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationConfig {
+    /// Control period dt, s (0.002).
+    pub dt: f64,
+    /// RK4 substeps of the plant per control period (4).
+    pub physics_substeps: u32,
+    /// Flight duration, s; when absent, the leader path's duration plus `hold_s`.
+    pub duration_s: Option<f64>,
+    /// Hover time after the leader path ends, s, when `duration_s` is absent (5.0).
+    pub hold_s: f64,
+    /// Seed of every random draw (wind gusts, disturbance phases, exploration) (1).
+    pub seed: u64,
+    /// Record every n-th tick in the log; the hash covers every tick (10).
+    pub log_every: u64,
+    /// Ticks between a share's publication and its use by neighbours (1).
+    pub comm_delay_ticks: u32,
+    /// Transient excluded from the settled formation-error metrics, s (5.0).
+    pub settle_s: f64,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        Self {
+            dt: 0.002,
+            physics_substeps: 4,
+            duration_s: None,
+            hold_s: 5.0,
+            seed: 1,
+            log_every: 10,
+            comm_delay_ticks: 1,
+            settle_s: 5.0,
+        }
+    }
+}
+
+/// The quadrotor model, the paper's Table 1, plus actuator limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DroneConfig {
+    /// Mass m, kg (1.3).
+    pub mass: f64,
+    /// Principal moments of inertia (J_x, J_y, J_z), kg·m² (6.23e-3, 6.23e-3, 1.12e-3).
+    pub inertia: [f64; 3],
+    /// Gravity g, m/s² (9.81).
+    pub gravity: f64,
+    /// Maximum collective thrust T_max, N (31.9 = 2.5 m g).
+    pub thrust_max: f64,
+    /// Maximum body moments |τ|, N·m (1.0, 1.0, 0.3).
+    pub moment_max: [f64; 3],
+    /// Maximum commanded tilt |φ^d|, |θ^d|, degrees (35).
+    pub tilt_max_deg: f64,
+}
+
+impl Default for DroneConfig {
+    fn default() -> Self {
+        Self {
+            mass: 1.3,
+            inertia: [6.23e-3, 6.23e-3, 1.12e-3],
+            gravity: 9.81,
+            thrust_max: 2.5 * 1.3 * 9.81,
+            moment_max: [1.0, 1.0, 0.3],
+            tilt_max_deg: 35.0,
+        }
+    }
+}
+
+/// What a drone does with a neighbour whose share of the wanted tick is missing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StalePolicy {
+    /// Keep using the last share received, up to `max_age_ticks` old; then drop it.
+    Hold,
+    /// Drop the neighbour from N_i at once.
+    Drop,
+}
+
+/// Controller gains (the paper's Table 2) and the strategy of its Table 3.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlConfig {
+    /// Which of the paper's four strategies flies (`proposed`).
+    pub strategy: Strategy,
+    /// Formation gain K1^P diagonal, 1/s² (5, 5, 5).
+    pub k1_p: [f64; 3],
+    /// Formation gain K2^P diagonal, 1/s (1, 1, 1).
+    pub k2_p: [f64; 3],
+    /// Attitude gain K1^Θ diagonal, 1/s (100, 100, 100).
+    pub k1_att: [f64; 3],
+    /// Attitude gain K2^Θ diagonal, 1/s (5, 5, 5).
+    pub k2_att: [f64; 3],
+    /// ESO gain β1 diagonal, 1/s (10, 10, 10).
+    pub eso_beta1: [f64; 3],
+    /// ESO gain β2 diagonal, 1/s² (100, 100, 100).
+    pub eso_beta2: [f64; 3],
+    /// ESO gain β3 diagonal, 1/s³ (10, 10, 10).
+    pub eso_beta3: [f64; 3],
+    /// Natural frequency ω_n of the attitude command filter, rad/s (40).
+    pub filter_wn: f64,
+    /// Damping ratio ζ of the attitude command filter (1.0).
+    pub filter_zeta: f64,
+    /// Add the leader's acceleration P̈_i^d to U^P (not in the paper; false).
+    pub acceleration_feedforward: bool,
+    /// What to do when a neighbour's share is missing (`hold`).
+    pub stale_neighbour: StalePolicy,
+    /// Oldest share, in ticks, that `hold` keeps using (25).
+    pub max_age_ticks: u32,
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        Self {
+            strategy: Strategy::Proposed,
+            k1_p: [5.0; 3],
+            k2_p: [1.0; 3],
+            k1_att: [100.0; 3],
+            k2_att: [5.0; 3],
+            eso_beta1: [10.0; 3],
+            eso_beta2: [100.0; 3],
+            eso_beta3: [10.0; 3],
+            filter_wn: 40.0,
+            filter_zeta: 1.0,
+            acceleration_feedforward: false,
+            stale_neighbour: StalePolicy::Hold,
+            max_age_ticks: 25,
+        }
+    }
+}
+
+/// The repulsive potential field (DESIGN.md §3, APF).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ApfConfig {
+    /// Repulsion gain η, m³/s² (0.7).
+    pub eta: f64,
+    /// Safety radius R_s, m (0.5).
+    pub r_s: f64,
+    /// Detection radius R_d, m (3.0).
+    pub r_d: f64,
+    /// ε_apf: inside R_s + ε the force is evaluated at R_s + ε, m (0.01).
+    pub epsilon: f64,
+    /// Cap on each repulsion term, m/s² (20.0).
+    pub force_max: f64,
+}
+
+impl Default for ApfConfig {
+    fn default() -> Self {
+        Self { eta: 0.7, r_s: 0.5, r_d: 3.0, epsilon: 0.01, force_max: 20.0 }
+    }
+}
+
+/// An undirected communication edge.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Edge {
+    /// One end, a drone id.
+    pub a: usize,
+    /// The other end, a drone id.
+    pub b: usize,
+    /// Adjacency weight a_ij = a_ji, dimensionless (1.0).
+    #[serde(default = "one")]
+    pub weight: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// The communication graph.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraphConfig {
+    /// Undirected edges, e.g. `edges = [{ a = 0, b = 1 }, { a = 1, b = 2, weight = 0.5 }]`.
+    pub edges: Vec<Edge>,
+    /// Pinning gain b_i of each drone, in drone-id order, dimensionless (1 for drones
+    /// that know the leader, 0 for the others).
+    pub pinning: Vec<f64>,
+}
+
+/// One follower.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DroneSpec {
+    /// Formation offset Δ_i0, m: the drone's slot is P_i^d(t) = P_0(t) − Δ_i0.
+    pub offset: [f64; 3],
+    /// Start position, m; when absent, the drone starts in its slot P_0(0) − Δ_i0.
+    #[serde(default)]
+    pub start: Option<[f64; 3]>,
+}
+
+/// Attitude disturbance D(t) = bias + amplitude ∘ sin(2π f t + phase_i), per axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DisturbanceConfig {
+    /// Constant bias, rad/s² (0, 0, 0).
+    pub bias: [f64; 3],
+    /// Sinusoid amplitude, rad/s² (0, 0, 0).
+    pub amplitude: [f64; 3],
+    /// Sinusoid frequency f, Hz (0.5).
+    pub frequency_hz: f64,
+    /// Draw each drone's and axis's phase from the seed; otherwise all phases are 0 (true).
+    pub random_phase: bool,
+}
+
+impl Default for DisturbanceConfig {
+    fn default() -> Self {
+        Self { bias: [0.0; 3], amplitude: [0.0; 3], frequency_hz: 0.5, random_phase: true }
+    }
+}
+
+/// Wind as a translational acceleration: mean plus Ornstein–Uhlenbeck gusts per drone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WindConfig {
+    /// Mean wind acceleration, m/s², world frame (0, 0, 0).
+    pub mean: [f64; 3],
+    /// Stationary standard deviation of the gusts, m/s² (0, 0, 0).
+    pub gust_sigma: [f64; 3],
+    /// Correlation time of the gusts, s (2.0).
+    pub gust_tau_s: f64,
+}
+
+impl Default for WindConfig {
+    fn default() -> Self {
+        Self { mean: [0.0; 3], gust_sigma: [0.0; 3], gust_tau_s: 2.0 }
+    }
+}
+
+/// Convert a `[f64; 3]` config array into a vector.
+pub fn v3(a: [f64; 3]) -> Vec3 {
+    Vec3::new(a[0], a[1], a[2])
+}
+
+impl Scenario {
+    /// Read, parse and validate a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ConfigError::Io { path: shown.clone(), source })?;
+        Self::from_toml(&text, &shown)
+    }
+
+    /// Parse and validate a scenario from TOML text; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let scenario: Scenario = toml::from_str(text)
+            .map_err(|e| ConfigError::Parse { path: origin.to_string(), message: e.to_string() })?;
+        scenario.validate().map_err(|e| ConfigError::Invalid {
+            path: origin.to_string(),
+            field: e.field,
+            message: e.message,
+        })?;
+        Ok(scenario)
+    }
+
+    /// The scenario as TOML, as stored in a run directory.
+    pub fn to_toml(&self) -> String {
+        // Serialising plain data with finite floats cannot fail.
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Number of drones N.
+    pub fn n(&self) -> usize {
+        self.drones.len()
+    }
+
+    /// The communication graph with adjacency lists sorted by neighbour id.
+    pub fn graph(&self) -> Graph {
+        Graph::new(self.n(), &self.graph.edges, &self.graph.pinning)
+    }
+
+    /// The leader's start point P_0(0), known without planning.
+    pub fn leader_start(&self) -> Vec3 {
+        match &self.planner {
+            Some(p) => v3(p.start),
+            None => self.leader.waypoints.first().map(|w| v3(*w)).unwrap_or_default(),
+        }
+    }
+
+    /// Start position of drone `i`: its own, or its slot at t = 0.
+    pub fn start_position(&self, i: usize) -> Vec3 {
+        let d = &self.drones[i];
+        match d.start {
+            Some(s) => v3(s),
+            None => self.leader_start() - v3(d.offset),
+        }
+    }
+
+    /// Flight duration for a leader path of `path_duration` seconds.
+    pub fn duration(&self, path_duration: f64) -> f64 {
+        self.simulation.duration_s.unwrap_or(path_duration + self.simulation.hold_s)
+    }
+
+    /// Check every value; the first failure names its field and the allowed range.
+    pub fn validate(&self) -> Check {
+        if self.name.trim().is_empty() {
+            return Err(Invalid::new("name", "must not be empty"));
+        }
+        self.validate_simulation()?;
+        self.validate_drone()?;
+        self.validate_control()?;
+        self.validate_apf()?;
+        self.validate_world()?;
+        self.validate_swarm()?;
+        self.validate_disturbances()?;
+        crate::planning::validate_leader(&self.leader, self.planner.is_some())
+            .map_err(|e| Invalid::new("leader", e.to_string()))?;
+        if let Some(p) = &self.planner {
+            crate::planning::validate_planner(p, &self.obstacles, &self.airspace)
+                .map_err(|e| Invalid::new("planner", e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    fn validate_simulation(&self) -> Check {
+        let s = &self.simulation;
+        range("simulation.dt", s.dt, 1e-5, 0.05)?;
+        int_range("simulation.physics_substeps", s.physics_substeps as u64, 1, 100)?;
+        if let Some(d) = s.duration_s {
+            range("simulation.duration_s", d, s.dt, 86_400.0)?;
+        }
+        range("simulation.hold_s", s.hold_s, 0.0, 3_600.0)?;
+        int_range("simulation.log_every", s.log_every, 1, 1_000_000)?;
+        int_range(
+            "simulation.comm_delay_ticks",
+            s.comm_delay_ticks as u64,
+            1,
+            MAX_DELAY_TICKS as u64 / 2,
+        )?;
+        range("simulation.settle_s", s.settle_s, 0.0, 86_400.0)
+    }
+
+    fn validate_drone(&self) -> Check {
+        let d = &self.drone;
+        range("drone.mass", d.mass, 1e-3, 1e3)?;
+        for (k, j) in d.inertia.iter().enumerate() {
+            range(&format!("drone.inertia[{k}]"), *j, 1e-7, 1e3)?;
+        }
+        range("drone.gravity", d.gravity, 0.0, 100.0)?;
+        let hover = d.mass * d.gravity;
+        if !d.thrust_max.is_finite() || d.thrust_max <= hover {
+            return Err(Invalid::new(
+                "drone.thrust_max",
+                format!(
+                    "{} N cannot hold the drone up: must exceed m·g = {hover:.3} N",
+                    d.thrust_max
+                ),
+            ));
+        }
+        for (k, m) in d.moment_max.iter().enumerate() {
+            range(&format!("drone.moment_max[{k}]"), *m, 1e-6, 1e3)?;
+        }
+        range("drone.tilt_max_deg", d.tilt_max_deg, 1.0, 80.0)
+    }
+
+    fn validate_control(&self) -> Check {
+        let c = &self.control;
+        let dt = self.simulation.dt;
+        for (name, g) in [
+            ("control.k1_p", c.k1_p),
+            ("control.k2_p", c.k2_p),
+            ("control.k1_att", c.k1_att),
+            ("control.k2_att", c.k2_att),
+            ("control.eso_beta1", c.eso_beta1),
+            ("control.eso_beta2", c.eso_beta2),
+            ("control.eso_beta3", c.eso_beta3),
+        ] {
+            for (k, v) in g.iter().enumerate() {
+                range(&format!("{name}[{k}]"), *v, 1e-9, 1e7)?;
+            }
+        }
+        range("control.filter_wn", c.filter_wn, 1e-3, 1e4)?;
+        range("control.filter_zeta", c.filter_zeta, 0.1, 10.0)?;
+        int_range("control.max_age_ticks", c.max_age_ticks as u64, 0, 1_000_000)?;
+        // A discrete loop at period dt is only trustworthy when its fastest mode is
+        // well below the sampling rate: |λ|·dt ≤ 0.5 (forward-Euler/RK4 with
+        // zero-order hold both stay stable and accurate there).
+        const MAX_LAMBDA_DT: f64 = 0.5;
+        for k in 0..3 {
+            let attitude = c.k1_att[k] + c.k2_att[k];
+            if attitude * dt > MAX_LAMBDA_DT {
+                return Err(Invalid::new(
+                    "simulation.dt",
+                    format!(
+                        "{dt} s is too long for the attitude loop: dt·(K1^Θ+K2^Θ) = {:.3} \
+                         (axis {k}) must be ≤ {MAX_LAMBDA_DT}; use dt ≤ {:.2e} s",
+                        attitude * dt,
+                        MAX_LAMBDA_DT / attitude
+                    ),
+                ));
+            }
+            // Fujiwara's bound on the roots of s³ + β1 s² + β2 s + β3.
+            let eso = 2.0
+                * c.eso_beta1[k]
+                    .max(c.eso_beta2[k].sqrt())
+                    .max((c.eso_beta3[k] / 2.0).cbrt());
+            if eso * dt > MAX_LAMBDA_DT {
+                return Err(Invalid::new(
+                    "simulation.dt",
+                    format!(
+                        "{dt} s is too long for the observer: its poles reach {eso:.1} rad/s \
+                         (axis {k}), dt·|λ| must be ≤ {MAX_LAMBDA_DT}; use dt ≤ {:.2e} s",
+                        MAX_LAMBDA_DT / eso
+                    ),
+                ));
+            }
+        }
+        let filter = 2.0 * c.filter_zeta * c.filter_wn;
+        if filter * dt > MAX_LAMBDA_DT {
+            return Err(Invalid::new(
+                "simulation.dt",
+                format!(
+                    "{dt} s is too long for the command filter: dt·2ζω_n = {:.3} must be ≤ \
+                     {MAX_LAMBDA_DT}",
+                    filter * dt
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_apf(&self) -> Check {
+        let a = &self.apf;
+        range("apf.eta", a.eta, 0.0, 1e6)?;
+        range("apf.r_s", a.r_s, 1e-3, 100.0)?;
+        if !a.r_d.is_finite() || a.r_d <= a.r_s {
+            return Err(Invalid::new(
+                "apf.r_d",
+                format!("{} m must exceed apf.r_s = {} m", a.r_d, a.r_s),
+            ));
+        }
+        range("apf.r_d", a.r_d, a.r_s, 1000.0)?;
+        range("apf.epsilon", a.epsilon, 1e-9, (a.r_d - a.r_s) / 2.0)?;
+        range("apf.force_max", a.force_max, 1e-6, 1e6)
+    }
+
+    fn validate_world(&self) -> Check {
+        let box_ = &self.airspace;
+        for k in 0..3 {
+            range(&format!("airspace.min[{k}]"), box_.min[k], -1e6, 1e6)?;
+            if !box_.max[k].is_finite() || box_.max[k] <= box_.min[k] {
+                return Err(Invalid::new(
+                    format!("airspace.max[{k}]"),
+                    format!("{} must exceed airspace.min[{k}] = {}", box_.max[k], box_.min[k]),
+                ));
+            }
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            let f = |s: &str| format!("obstacles[{i}].{s}");
+            range(&f("center[0]"), o.center[0], -1e6, 1e6)?;
+            range(&f("center[1]"), o.center[1], -1e6, 1e6)?;
+            range(&f("radius"), o.radius, 1e-3, 1e4)?;
+            range(&f("z_min"), o.z_min, -1e6, 1e6)?;
+            if !o.z_max.is_finite() || o.z_max <= o.z_min {
+                return Err(Invalid::new(
+                    f("z_max"),
+                    format!("{} must exceed z_min = {}", o.z_max, o.z_min),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_swarm(&self) -> Check {
+        let n = self.n();
+        if n == 0 || n > MAX_DRONES {
+            return Err(Invalid::new(
+                "drones",
+                format!("{n} drones given; allowed 1..={MAX_DRONES} (the message capacity)"),
+            ));
+        }
+        for (i, d) in self.drones.iter().enumerate() {
+            for k in 0..3 {
+                range(&format!("drones[{i}].offset[{k}]"), d.offset[k], -1e5, 1e5)?;
+                if let Some(s) = d.start {
+                    range(&format!("drones[{i}].start[{k}]"), s[k], -1e5, 1e5)?;
+                }
+            }
+        }
+        let g = &self.graph;
+        if g.pinning.len() != n {
+            return Err(Invalid::new(
+                "graph.pinning",
+                format!("{} gains given for {n} drones: give one b_i per drone", g.pinning.len()),
+            ));
+        }
+        for (i, b) in g.pinning.iter().enumerate() {
+            range(&format!("graph.pinning[{i}]"), *b, 0.0, 1e6)?;
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for (k, e) in g.edges.iter().enumerate() {
+            let field = format!("graph.edges[{k}]");
+            if e.a >= n || e.b >= n {
+                return Err(Invalid::new(
+                    field,
+                    format!(
+                        "edge {}–{} names an unknown drone: ids are 0..{}",
+                        e.a,
+                        e.b,
+                        n - 1
+                    ),
+                ));
+            }
+            if e.a == e.b {
+                return Err(Invalid::new(field, format!("self-loop on drone {}", e.a)));
+            }
+            if !seen.insert((e.a.min(e.b), e.a.max(e.b))) {
+                return Err(Invalid::new(field, format!("edge {}–{} given twice", e.a, e.b)));
+            }
+            range(&format!("{field}.weight"), e.weight, 1e-9, 1e6)?;
+        }
+        let graph = self.graph();
+        for i in 0..n {
+            let deg = graph.neighbours(i).len();
+            if deg > MAX_NEIGHBOURS {
+                return Err(Invalid::new(
+                    "graph.edges",
+                    format!(
+                        "drone {i} has {deg} neighbours; at most {MAX_NEIGHBOURS} fit in a message"
+                    ),
+                ));
+            }
+        }
+        if let Some(i) = graph.unpinned_component_member(&vec![true; n]) {
+            return Err(Invalid::new(
+                "graph",
+                format!(
+                    "drone {i} has no path in the graph to a pinned drone (b_i > 0): \
+                     it could never learn where the formation is"
+                ),
+            ));
+        }
+        let r_s = self.apf.r_s;
+        for i in 0..n {
+            for j in 0..i {
+                let d = (self.start_position(i) - self.start_position(j)).norm();
+                if d < r_s {
+                    return Err(Invalid::new(
+                        format!("drones[{i}].start"),
+                        format!(
+                            "drones {j} and {i} start {d:.3} m apart, closer than apf.r_s = {r_s} m"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_disturbances(&self) -> Check {
+        let d = &self.disturbance;
+        for k in 0..3 {
+            range(&format!("disturbance.bias[{k}]"), d.bias[k], -1e4, 1e4)?;
+            range(&format!("disturbance.amplitude[{k}]"), d.amplitude[k], 0.0, 1e4)?;
+            range(&format!("wind.mean[{k}]"), self.wind.mean[k], -100.0, 100.0)?;
+            range(&format!("wind.gust_sigma[{k}]"), self.wind.gust_sigma[k], 0.0, 100.0)?;
+        }
+        range("disturbance.frequency_hz", d.frequency_hz, 0.0, 1e3)?;
+        range("wind.gust_tau_s", self.wind.gust_tau_s, 1e-3, 1e6)
+    }
+}
+
+/// `value` must be finite and within `[lo, hi]`.
+pub fn range(field: &str, value: f64, lo: f64, hi: f64) -> Check {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(Invalid::new(field, format!("{value} is outside the allowed range [{lo}, {hi}]")))
+    }
+}
+
+/// An integer `value` must be within `[lo, hi]`.
+pub fn int_range(field: &str, value: u64, lo: u64, hi: u64) -> Check {
+    if value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(Invalid::new(field, format!("{value} is outside the allowed range [{lo}, {hi}]")))
+    }
+}
+
+// --- geometry shared by the plant, the planner and the analysis -----------------
+
+
+/// A vertical cylindrical obstacle of finite height.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cylinder {
+    /// Axis position (x, y), m, world frame.
+    pub center: [f64; 2],
+    /// Radius, m (0.8).
+    pub radius: f64,
+    /// Bottom of the cylinder, m (0.0).
+    #[serde(default)]
+    pub z_min: f64,
+    /// Top of the cylinder, m (12.0).
+    pub z_max: f64,
+}
+
+impl Cylinder {
+    /// Nearest point of the solid cylinder's surface to `p` and the unit outward
+    /// normal there. The signed clearance is `(p - point) · normal`, negative inside.
+    pub fn nearest_surface(&self, p: Vec3) -> (Vec3, Vec3) {
+        let (cx, cy) = (self.center[0], self.center[1]);
+        let (dx, dy) = (p.x - cx, p.y - cy);
+        let r = (dx * dx + dy * dy).sqrt();
+        // Horizontal unit direction from the axis; +x on the axis itself (a fixed,
+        // deterministic choice for a degenerate case).
+        let (ux, uy) = if r > 0.0 { (dx / r, dy / r) } else { (1.0, 0.0) };
+        let inside_z = p.z >= self.z_min && p.z <= self.z_max;
+        if inside_z && r <= self.radius {
+            // Inside: the nearest of the side wall and the two caps.
+            let to_side = self.radius - r;
+            let to_top = self.z_max - p.z;
+            let to_bottom = p.z - self.z_min;
+            if to_side <= to_top && to_side <= to_bottom {
+                let point = Vec3::new(cx + ux * self.radius, cy + uy * self.radius, p.z);
+                return (point, Vec3::new(ux, uy, 0.0));
+            }
+            if to_top <= to_bottom {
+                return (Vec3::new(p.x, p.y, self.z_max), Vec3::z());
+            }
+            return (Vec3::new(p.x, p.y, self.z_min), -Vec3::z());
+        }
+        let z = p.z.clamp(self.z_min, self.z_max);
+        let rr = r.min(self.radius);
+        let point = Vec3::new(cx + ux * rr, cy + uy * rr, z);
+        let diff = p - point;
+        let n = diff.norm();
+        let normal = if n > 0.0 { diff / n } else { Vec3::new(ux, uy, 0.0) };
+        (point, normal)
+    }
+
+    /// Signed distance from `p` to the cylinder surface, m (negative inside).
+    pub fn signed_distance(&self, p: Vec3) -> f64 {
+        let (point, normal) = self.nearest_surface(p);
+        (p - point).dot(&normal)
+    }
+}
+
+/// The airspace box the show may use.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Airspace {
+    /// Lower corner (x, y, z), m.
+    pub min: [f64; 3],
+    /// Upper corner (x, y, z), m.
+    pub max: [f64; 3],
+}
+
+impl Airspace {
+    /// Whether `p` lies inside the box (boundary included).
+    pub fn contains(&self, p: Vec3) -> bool {
+        (0..3).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
+    }
+}

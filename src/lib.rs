@@ -1,0 +1,39 @@
+//! swarmshow: a shared-memory, multi-process simulator for formation drone light shows.
+//!
+//! The crate implements the framework of `shared/reference/paper.txt` as specified in
+//! `shared/DESIGN.md`:
+//!
+//! - [`planning`]: the virtual leader's path (Q-learning or A* on a 26-connected grid,
+//!   smoothed into a clamped B-spline and time-parametrised);
+//! - [`control`]: the followers' consensus law with pinning, the repulsive potential
+//!   field, the thrust/attitude mapping, the extended state observer and the
+//!   backstepping attitude law;
+//! - [`dynamics`]: point-mass and Euler-angle 6-DOF quadrotors, RK4, wind and
+//!   attitude disturbances;
+//! - [`node`]: the pure [`node::DroneNode`] and [`node::Plant`] state machines that
+//!   every layout runs;
+//! - [`transport`]: the lockstep contract and its backends (sequential loop, crossbeam
+//!   threads, iceoryx2 processes);
+//! - [`log`] and [`analysis`]: the run log with its streaming state hash, and the
+//!   metrics computed from it.
+//!
+//! `dynamics`, `control`, `planning` and `node` are pure computation: explicit inputs
+//! and `dt`, no clock, no I/O, no threads, no global state.
+#![deny(missing_docs)]
+
+pub mod analysis;
+pub mod config;
+pub mod control;
+pub mod dynamics;
+pub mod formation;
+pub mod launch;
+pub mod log;
+pub mod msg;
+pub mod node;
+pub mod planning;
+pub mod rng;
+pub mod run;
+pub mod transport;
+
+/// 3-vector of `f64` used for positions (m), velocities (m/s), angles (rad) and so on.
+pub type Vec3 = nalgebra::Vector3<f64>;

@@ -1,0 +1,266 @@
+//! The run log, its reader and the streaming state hash (DESIGN.md §5, §8).
+//!
+//! A log file is a magic string and format version, then a sequence of bincode
+//! [`Record`]s: one [`LogHeader`], a [`LogFrame`] every `log_every` ticks, an [`Event`]
+//! whenever something happens, and a final [`Record::End`] carrying the hash over every
+//! tick. Everything that knows the byte format lives in this module, so the format
+//! (bincode 2 is frozen upstream) can change in one place.
+
+pub mod hash;
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use hash::StateHash;
+
+use crate::msg::{Command, StateVector};
+
+/// First bytes of every log file.
+pub const LOG_MAGIC: &[u8; 8] = b"SWSHLOG\0";
+/// Version of the record layout; bumped on any change of [`Record`].
+pub const LOG_FORMAT_VERSION: u32 = 1;
+
+/// Why a log could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum LogError {
+    /// File system error.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Encoding failed.
+    #[error("{path}: cannot encode: {message}")]
+    Encode {
+        /// The file.
+        path: String,
+        /// The encoder's message.
+        message: String,
+    },
+    /// Not a swarmshow log, a newer format, or damaged.
+    #[error("{path}: {message}")]
+    Format {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// What kind of thing happened.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// Two drones came within R_s of each other (`drone`, `other`).
+    DroneProximity,
+    /// A drone came within R_s of an obstacle surface (`drone`, `other` = obstacle).
+    ObstacleProximity,
+    /// The plant declared a drone lost.
+    DroneLost,
+    /// A scheduled fault took effect.
+    Fault,
+    /// A drone's perception had more drones within R_d than a frame carries.
+    PerceptionTruncated,
+}
+
+/// One event of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    /// Tick at which it happened.
+    pub tick: u64,
+    /// What happened.
+    pub kind: EventKind,
+    /// The drone concerned.
+    pub drone: Option<u32>,
+    /// The other party: a drone or an obstacle index.
+    pub other: Option<u32>,
+    /// Human-readable detail.
+    pub detail: String,
+}
+
+/// What the log says about the run that produced it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LogHeader {
+    /// The scenario as TOML, exactly as flown.
+    pub scenario_toml: String,
+    /// Seed of every random draw.
+    pub seed: u64,
+    /// Number of drones.
+    pub drones: u32,
+    /// Control period, s.
+    pub dt: f64,
+    /// Ticks that will be flown.
+    pub ticks: u64,
+    /// A frame is recorded every `log_every` ticks.
+    pub log_every: u64,
+    /// `sequential`, `threads` or `processes`.
+    pub layout: String,
+    /// swarmshow version that wrote the log.
+    pub software_version: String,
+}
+
+/// The state of the swarm at one recorded tick, before that tick's physics step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LogFrame {
+    /// The tick.
+    pub tick: u64,
+    /// True states in drone-id order.
+    pub states: Vec<StateVector>,
+    /// The commands of this tick in drone-id order (zero for lost drones).
+    pub commands: Vec<Command>,
+    /// Liveness in drone-id order.
+    pub alive: Vec<bool>,
+    /// The true attitude disturbance D_i(t) of each drone, rad/s².
+    pub disturbance: Vec<[f64; 3]>,
+}
+
+/// One entry of the log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Record {
+    /// First record.
+    Header(LogHeader),
+    /// A recorded tick.
+    Frame(LogFrame),
+    /// Something happened.
+    Event(Event),
+    /// Last record: ticks flown and the hash over all of them.
+    End {
+        /// Ticks flown.
+        ticks: u64,
+        /// Streaming state hash over every tick.
+        hash: u64,
+    },
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> LogError + '_ {
+    move |source| LogError::Io { path: path.display().to_string(), source }
+}
+
+/// Writes a log to `<path>.partial` and renames it to `<path>` on [`Recorder::finish`],
+/// so a file at the final name is always complete.
+#[derive(Debug)]
+pub struct Recorder {
+    path: PathBuf,
+    partial: PathBuf,
+    out: BufWriter<File>,
+}
+
+impl Recorder {
+    /// Start a log at `path` with its header.
+    pub fn create(path: &Path, header: LogHeader) -> Result<Self, LogError> {
+        let partial = partial_path(path);
+        let file = File::create(&partial).map_err(io(&partial))?;
+        let mut out = BufWriter::new(file);
+        out.write_all(LOG_MAGIC).map_err(io(&partial))?;
+        out.write_all(&LOG_FORMAT_VERSION.to_le_bytes()).map_err(io(&partial))?;
+        let mut r = Self { path: path.to_path_buf(), partial, out };
+        r.write(&Record::Header(header))?;
+        Ok(r)
+    }
+
+    /// Append one record.
+    pub fn write(&mut self, record: &Record) -> Result<(), LogError> {
+        bincode::serde::encode_into_std_write(record, &mut self.out, bincode::config::standard())
+            .map(|_| ())
+            .map_err(|e| LogError::Encode {
+                path: self.partial.display().to_string(),
+                message: e.to_string(),
+            })
+    }
+
+    /// Write the end record, flush, and move the file to its final name.
+    pub fn finish(mut self, ticks: u64, hash: u64) -> Result<PathBuf, LogError> {
+        self.write(&Record::End { ticks, hash })?;
+        self.out.flush().map_err(io(&self.partial))?;
+        self.out.get_ref().sync_all().map_err(io(&self.partial))?;
+        std::fs::rename(&self.partial, &self.path).map_err(io(&self.path))?;
+        Ok(self.path)
+    }
+}
+
+/// Where a log is written until it is complete.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".partial");
+    PathBuf::from(s)
+}
+
+/// A whole log read back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunLog {
+    /// The header.
+    pub header: LogHeader,
+    /// Recorded frames in tick order.
+    pub frames: Vec<LogFrame>,
+    /// Events in tick order.
+    pub events: Vec<Event>,
+    /// Ticks flown.
+    pub ticks: u64,
+    /// The streaming hash over every tick.
+    pub hash: u64,
+}
+
+impl RunLog {
+    /// Read a complete log; a truncated or damaged file is an error.
+    pub fn read(path: &Path) -> Result<Self, LogError> {
+        let shown = path.display().to_string();
+        let format = |message: String| LogError::Format { path: shown.clone(), message };
+        let file = File::open(path).map_err(io(path))?;
+        let mut input = BufReader::new(file);
+        let mut magic = [0u8; 8];
+        input.read_exact(&mut magic).map_err(|_| format("too short for a log".into()))?;
+        if &magic != LOG_MAGIC {
+            return Err(format("not a swarmshow log (bad magic)".into()));
+        }
+        let mut version = [0u8; 4];
+        input.read_exact(&mut version).map_err(|_| format("too short for a log".into()))?;
+        let version = u32::from_le_bytes(version);
+        if version != LOG_FORMAT_VERSION {
+            return Err(format(format!(
+                "log format {version}; this swarmshow reads format {LOG_FORMAT_VERSION}"
+            )));
+        }
+        let mut next = || -> Result<Record, LogError> {
+            bincode::serde::decode_from_std_read(&mut input, bincode::config::standard())
+                .map_err(|e| format(format!("damaged or truncated: {e}")))
+        };
+        let header = match next()? {
+            Record::Header(h) => h,
+            _ => return Err(format("first record is not a header".into())),
+        };
+        let mut frames = Vec::new();
+        let mut events = Vec::new();
+        loop {
+            match next()? {
+                Record::Frame(f) => frames.push(f),
+                Record::Event(e) => events.push(e),
+                Record::End { ticks, hash } => {
+                    return Ok(Self { header, frames, events, ticks, hash });
+                }
+                Record::Header(_) => return Err(format("second header".into())),
+            }
+        }
+    }
+}
+
+/// The first recorded tick and drone where two logs' states differ, if any.
+pub fn first_difference(a: &RunLog, b: &RunLog) -> Option<(u64, usize)> {
+    for (fa, fb) in a.frames.iter().zip(&b.frames) {
+        if fa.tick != fb.tick {
+            return Some((fa.tick.min(fb.tick), 0));
+        }
+        for (i, (sa, sb)) in fa.states.iter().zip(&fb.states).enumerate() {
+            if sa.iter().zip(sb).any(|(x, y)| x.to_bits() != y.to_bits())
+                || fa.commands.get(i) != fb.commands.get(i)
+            {
+                return Some((fa.tick, i));
+            }
+        }
+    }
+    None
+}

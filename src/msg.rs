@@ -1,0 +1,199 @@
+//! The wire messages of one lockstep tick (DESIGN.md §2).
+//!
+//! Hot-path messages are plain data: fixed-size, `#[repr(C)]`, `Copy`, no heap, so
+//! iceoryx2 can place them in shared memory as they are ([`ZeroCopySend`]) and the
+//! crossbeam and sequential layouts move exactly the same bytes. Capacities are
+//! compile-time constants; the config validation refuses scenarios that exceed them.
+
+use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Most drones in one swarm.
+pub const MAX_DRONES: usize = 256;
+/// Most graph neighbours of one drone.
+pub const MAX_NEIGHBOURS: usize = 16;
+/// Most drones one sensor frame reports within the detection radius R_d (the nearest
+/// are kept; [`SensorFrame::FLAG_PERCEPTION_TRUNCATED`] says when some were left out).
+pub const MAX_PERCEIVED_DRONES: usize = 32;
+/// Most obstacles one sensor frame reports within R_d (nearest first).
+pub const MAX_PERCEIVED_OBSTACLES: usize = 16;
+/// Most ticks of communication delay a link can have (base delay plus fault delay).
+pub const MAX_DELAY_TICKS: usize = 32;
+
+/// The 12 states of a body: position P (m, world, z up), velocity V (m/s),
+/// Euler angles Θ = (φ, θ, ψ) (rad) and their rates Ω = Θ̇ (rad/s).
+pub type StateVector = [f64; 12];
+
+/// Another drone as perceived by the plant's simulated sensor.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("swarmshow::PerceivedDrone")]
+pub struct PerceivedDrone {
+    /// Drone id.
+    pub id: u32,
+    /// Padding, always zero.
+    pub _pad: u32,
+    /// Its position, m, world frame.
+    pub position: [f64; 3],
+}
+
+/// The nearest point of an obstacle surface, as perceived by the plant's sensor.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("swarmshow::PerceivedObstacle")]
+pub struct PerceivedObstacle {
+    /// Nearest surface point, m, world frame.
+    pub point: [f64; 3],
+    /// Unit outward surface normal at that point. The signed clearance of the drone is
+    /// `(P - point) · normal`; it is negative when the drone is inside the obstacle.
+    pub normal: [f64; 3],
+}
+
+/// Plant → drone i at tick k: its own state and what its sensors perceive.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("swarmshow::SensorFrame")]
+pub struct SensorFrame {
+    /// Tick k; simulation time is `k · dt`.
+    pub tick: u64,
+    /// The receiving drone's id.
+    pub drone: u32,
+    /// Bit set of `FLAG_*` values.
+    pub flags: u32,
+    /// Liveness of the drone's graph neighbours: bit n is neighbour n of the drone's
+    /// neighbour list sorted by id.
+    pub neighbour_alive: u32,
+    /// Number of valid entries in `drones`.
+    pub n_drones: u32,
+    /// Number of valid entries in `obstacles`.
+    pub n_obstacles: u32,
+    /// Padding, always zero.
+    pub _pad: u32,
+    /// The drone's own measured state.
+    pub state: StateVector,
+    /// Drones within R_d, nearest first.
+    pub drones: [PerceivedDrone; MAX_PERCEIVED_DRONES],
+    /// Obstacles within R_d, nearest first.
+    pub obstacles: [PerceivedObstacle; MAX_PERCEIVED_OBSTACLES],
+}
+
+impl SensorFrame {
+    /// The run is over: the drone answers nothing and exits cleanly.
+    pub const FLAG_STOP: u32 = 1;
+    /// More drones were within R_d than the frame can carry; the farthest were dropped.
+    pub const FLAG_PERCEPTION_TRUNCATED: u32 = 2;
+
+    /// An empty frame for `drone` at `tick`.
+    pub fn empty(tick: u64, drone: u32) -> Self {
+        Self {
+            tick,
+            drone,
+            flags: 0,
+            neighbour_alive: 0,
+            n_drones: 0,
+            n_obstacles: 0,
+            _pad: 0,
+            state: [0.0; 12],
+            drones: [PerceivedDrone::default(); MAX_PERCEIVED_DRONES],
+            obstacles: [PerceivedObstacle::default(); MAX_PERCEIVED_OBSTACLES],
+        }
+    }
+
+    /// The stop frame that ends a run.
+    pub fn stop(tick: u64, drone: u32) -> Self {
+        let mut f = Self::empty(tick, drone);
+        f.flags = Self::FLAG_STOP;
+        f
+    }
+
+    /// Whether this frame ends the run.
+    pub fn is_stop(&self) -> bool {
+        self.flags & Self::FLAG_STOP != 0
+    }
+
+    /// The perceived drones actually present.
+    pub fn perceived_drones(&self) -> &[PerceivedDrone] {
+        &self.drones[..self.n_drones as usize]
+    }
+
+    /// The perceived obstacles actually present.
+    pub fn perceived_obstacles(&self) -> &[PerceivedObstacle] {
+        &self.obstacles[..self.n_obstacles as usize]
+    }
+}
+
+/// Drone i → its graph neighbours at tick k: its formation tracking errors.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("swarmshow::Share")]
+pub struct Share {
+    /// Tick k at which the errors were measured.
+    pub tick: u64,
+    /// Sending drone's id.
+    pub drone: u32,
+    /// Padding, always zero.
+    pub _pad: u32,
+    /// Position tracking error P̃ = P − P^d, m.
+    pub p_err: [f64; 3],
+    /// Velocity tracking error Ṽ = V − Ṗ^d, m/s.
+    pub v_err: [f64; 3],
+}
+
+/// What a drone reports about its own computation, for the log and the analysis.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[repr(C)]
+#[type_name("swarmshow::Telemetry")]
+pub struct Telemetry {
+    /// Virtual control U^P, m/s² (consensus + pinning + APF + feedforward).
+    pub u_p: [f64; 3],
+    /// Repulsive force F^APF included in `u_p`, m/s².
+    pub f_apf: [f64; 3],
+    /// Desired attitude Θ^d after the command filter, rad.
+    pub theta_d: [f64; 3],
+    /// ESO disturbance estimate D̂, rad/s² (zero without the ESO).
+    pub d_hat: [f64; 3],
+    /// Position tracking error P̃ as the drone measured it, m.
+    pub p_err: [f64; 3],
+    /// Number of neighbour shares used in the consensus term.
+    pub neighbours_used: u32,
+    /// Number of repulsion terms evaluated inside R_s (capped force).
+    pub apf_capped: u32,
+}
+
+/// Drone i → plant at tick k: the actuation to apply during the next period.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[repr(C)]
+#[type_name("swarmshow::Command")]
+pub struct Command {
+    /// Tick k this command answers.
+    pub tick: u64,
+    /// Sending drone's id.
+    pub drone: u32,
+    /// Padding, always zero.
+    pub _pad: u32,
+    /// Collective thrust T, N (6-DOF model).
+    pub thrust: f64,
+    /// Body moments U^Θ = (τ_φ, τ_θ, τ_ψ), N·m (6-DOF model).
+    pub moments: [f64; 3],
+    /// Commanded acceleration, m/s² (point-mass model; equals `telemetry.u_p`).
+    pub accel: [f64; 3],
+    /// The drone's own report.
+    pub telemetry: Telemetry,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn messages_are_plain_fixed_size_data() {
+        // The sizes are part of the wire contract between processes; a change here is
+        // a protocol change.
+        assert_eq!(std::mem::size_of::<Share>(), 64);
+        assert_eq!(std::mem::size_of::<Command>() % 8, 0);
+        assert!(std::mem::size_of::<SensorFrame>() < 4096);
+        let f = SensorFrame::stop(5, 2);
+        assert!(f.is_stop());
+        assert!(f.perceived_drones().is_empty());
+    }
+}

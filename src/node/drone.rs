@@ -1,0 +1,206 @@
+//! One drone's onboard computation for one tick (DESIGN.md §2, §3).
+//!
+//! Input: its [`SensorFrame`] of tick k and the shares its graph neighbours published
+//! at tick k − delay. Output: its own [`Share`] of tick k and the [`Command`] for the
+//! plant. Pipeline: tracking errors P̃, Ṽ against the slot P_i^d = P_0 − Δ_i0 → U^P
+//! (consensus + pinning + F^APF, optional feedforward) → thrust and desired attitude
+//! → command filter → backstepping moments with the ESO's D̂ → ESO update.
+
+use std::sync::Arc;
+
+use crate::Vec3;
+use crate::config::{Scenario, v3};
+use crate::control::apf::RepulsiveField;
+use crate::control::attitude::{BacksteppingAttitude, CommandFilter};
+use crate::control::consensus::{ConsensusLaw, NeighbourError};
+use crate::control::eso::ExtendedStateObserver;
+use crate::control::strategy::Strategy;
+use crate::control::thrust::thrust_attitude;
+use crate::dynamics::quadrotor::{BodyState, Model};
+use crate::msg::{Command, SensorFrame, Share, Telemetry};
+use crate::node::board::{Selected, ShareBoard};
+use crate::planning::Plan;
+
+/// The controllers and observer of one drone.
+#[derive(Debug, Clone)]
+pub struct DroneNode {
+    id: usize,
+    plan: Arc<Plan>,
+    offset: Vec3,
+    pinning: f64,
+    weights: Vec<f64>,
+    board: ShareBoard,
+    strategy: Strategy,
+    dt: f64,
+    delay: u64,
+    feedforward: bool,
+    mass: f64,
+    gravity: f64,
+    tilt_max: f64,
+    thrust_max: f64,
+    moment_max: Vec3,
+    yaw: f64,
+    consensus: ConsensusLaw,
+    field: RepulsiveField,
+    filter: CommandFilter,
+    attitude: BacksteppingAttitude,
+    eso: Option<ExtendedStateObserver>,
+    neighbour_errors: Vec<NeighbourError>,
+}
+
+impl DroneNode {
+    /// Drone `id` of a validated scenario, flying `plan`.
+    pub fn new(scenario: &Scenario, plan: Arc<Plan>, id: usize) -> Self {
+        let c = &scenario.control;
+        let graph = scenario.graph();
+        let neighbours = graph.neighbours(id);
+        let start = BodyState::at_rest(scenario.start_position(id));
+        let inertia = v3(scenario.drone.inertia);
+        let eso = c.strategy.uses_eso().then(|| {
+            ExtendedStateObserver::new(
+                v3(c.eso_beta1),
+                v3(c.eso_beta2),
+                v3(c.eso_beta3),
+                inertia,
+                start.theta,
+            )
+        });
+        Self {
+            id,
+            offset: v3(scenario.drones[id].offset),
+            pinning: graph.pinning(id),
+            weights: neighbours.iter().map(|&(_, w)| w).collect(),
+            board: ShareBoard::new(
+                neighbours.iter().map(|&(j, _)| j).collect(),
+                c.stale_neighbour,
+                u64::from(c.max_age_ticks),
+            ),
+            strategy: c.strategy,
+            dt: scenario.simulation.dt,
+            delay: u64::from(scenario.simulation.comm_delay_ticks),
+            feedforward: c.acceleration_feedforward,
+            mass: scenario.drone.mass,
+            gravity: scenario.drone.gravity,
+            tilt_max: scenario.drone.tilt_max_deg.to_radians(),
+            thrust_max: scenario.drone.thrust_max,
+            moment_max: v3(scenario.drone.moment_max),
+            yaw: scenario.leader.yaw_deg.to_radians(),
+            consensus: ConsensusLaw { k1: v3(c.k1_p), k2: v3(c.k2_p) },
+            field: RepulsiveField {
+                eta: scenario.apf.eta,
+                r_s: scenario.apf.r_s,
+                r_d: scenario.apf.r_d,
+                epsilon: scenario.apf.epsilon,
+                force_max: scenario.apf.force_max,
+            },
+            filter: CommandFilter::new(c.filter_wn, c.filter_zeta, start.theta),
+            attitude: BacksteppingAttitude { k1: v3(c.k1_att), k2: v3(c.k2_att), inertia },
+            eso,
+            neighbour_errors: Vec::with_capacity(neighbours.len()),
+            plan,
+        }
+    }
+
+    /// This drone's id.
+    pub fn id(&self) -> usize {
+        self.id
+    }
+
+    /// Ids of its graph neighbours, sorted: the only share services it listens to.
+    pub fn neighbour_ids(&self) -> &[usize] {
+        self.board.ids()
+    }
+
+    /// Accept a neighbour's share (any tick; selection happens in [`Self::step`]).
+    pub fn receive(&mut self, share: Share) {
+        self.board.insert(share);
+    }
+
+    /// Compute tick `frame.tick`: the share to publish and the command for the plant.
+    pub fn step(&mut self, frame: &SensorFrame) -> (Share, Command) {
+        let k = frame.tick;
+        let t = k as f64 * self.dt;
+        let state = BodyState::from_array(&frame.state);
+        let slot = self.plan.sample(t);
+        let p_err = state.p - (slot.p - self.offset);
+        let v_err = state.v - slot.v;
+
+        // Consensus over the neighbours that are alive and have a usable share of
+        // tick k − delay, in drone-id order.
+        self.neighbour_errors.clear();
+        if let Some(wanted) = k.checked_sub(self.delay) {
+            for n in 0..self.weights.len() {
+                if frame.neighbour_alive & (1 << n) == 0 {
+                    continue;
+                }
+                if let Selected::Fresh(s) | Selected::Held(s, _) = self.board.select(n, wanted) {
+                    self.neighbour_errors.push(NeighbourError {
+                        weight: self.weights[n],
+                        p_err: v3(s.p_err),
+                        v_err: v3(s.v_err),
+                    });
+                }
+            }
+        }
+        let mut u = self.consensus.control(p_err, v_err, self.pinning, &self.neighbour_errors);
+
+        let (f_apf, capped) = if self.strategy.uses_apf() {
+            self.repulsion(state.p, frame)
+        } else {
+            (Vec3::zeros(), 0)
+        };
+        u += f_apf;
+        if self.feedforward {
+            u += slot.a;
+        }
+
+        let mut telemetry = Telemetry {
+            u_p: u.into(),
+            f_apf: f_apf.into(),
+            p_err: p_err.into(),
+            neighbours_used: self.neighbour_errors.len() as u32,
+            apf_capped: capped,
+            ..Telemetry::default()
+        };
+        let mut command = Command { tick: k, drone: self.id as u32, ..Command::default() };
+        match self.strategy.model() {
+            Model::PointMass => command.accel = u.into(),
+            Model::EulerSixDof => {
+                let ta = thrust_attitude(u, self.yaw, self.mass, self.gravity, self.tilt_max);
+                let cmd = self.filter.step(Vec3::new(ta.phi, ta.theta, self.yaw), self.dt);
+                let d_hat = self.eso.as_ref().map_or_else(Vec3::zeros, |e| e.estimate());
+                let raw = self.attitude.control(state.theta, state.omega, &cmd, d_hat);
+                // The observer must see the moment the plant will really apply.
+                let moments = raw.zip_map(&self.moment_max, |m, lim| m.clamp(-lim, lim));
+                if let Some(eso) = self.eso.as_mut() {
+                    eso.step(state.theta, moments, self.dt);
+                }
+                command.thrust = ta.thrust.clamp(0.0, self.thrust_max);
+                command.moments = moments.into();
+                telemetry.theta_d = cmd.value.into();
+                telemetry.d_hat = d_hat.into();
+            }
+        }
+        command.telemetry = telemetry;
+        let share =
+            Share { tick: k, drone: self.id as u32, _pad: 0, p_err: p_err.into(), v_err: v_err.into() };
+        (share, command)
+    }
+
+    /// F^APF from every perceived drone and obstacle (perception is the plant's; the
+    /// graph plays no part here).
+    fn repulsion(&self, p: Vec3, frame: &SensorFrame) -> (Vec3, u32) {
+        let drones = frame.perceived_drones().iter().map(|o| {
+            let diff = p - v3(o.position);
+            let d = diff.norm();
+            // Coincident centres: a fixed direction keeps the result deterministic.
+            let away = if d > 0.0 { diff / d } else { Vec3::x() };
+            (d, away)
+        });
+        let obstacles = frame.perceived_obstacles().iter().map(|o| {
+            let normal = v3(o.normal);
+            ((p - v3(o.point)).dot(&normal), normal)
+        });
+        self.field.total(drones.chain(obstacles))
+    }
+}

@@ -1,0 +1,207 @@
+//! The clock/plant: every body of the swarm, its physics and its simulated sensors
+//! (DESIGN.md §2, §3).
+//!
+//! The plant is the only place where true states live. Each tick it hands every live
+//! drone a [`SensorFrame`] (own state, the drones and obstacle surfaces within R_d,
+//! the liveness of the drone's neighbours), takes one [`Command`] per live drone,
+//! applies them in drone-id order and integrates one period.
+
+use crate::Vec3;
+use crate::config::{Cylinder, Scenario, v3};
+use crate::dynamics::disturbance::{AttitudeDisturbance, OrnsteinUhlenbeck};
+use crate::dynamics::quadrotor::{Actuation, BodyState, Quadrotor, QuadrotorParams};
+use crate::msg::{
+    Command, MAX_PERCEIVED_DRONES, MAX_PERCEIVED_OBSTACLES, PerceivedDrone, PerceivedObstacle,
+    SensorFrame,
+};
+use crate::rng::{KeyedRng, Purpose};
+
+/// All bodies of the swarm and the world they fly in.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    quad: Quadrotor,
+    dt: f64,
+    substeps: u32,
+    r_d: f64,
+    seed: u64,
+    obstacles: Vec<Cylinder>,
+    neighbours: Vec<Vec<usize>>,
+    bodies: Vec<BodyState>,
+    alive: Vec<bool>,
+    gusts: Vec<Vec3>,
+    wind_mean: Vec3,
+    gust_model: OrnsteinUhlenbeck,
+    disturbances: Vec<AttitudeDisturbance>,
+    tick: u64,
+}
+
+impl Plant {
+    /// The plant of a validated scenario, every drone at rest at its start position.
+    pub fn new(scenario: &Scenario) -> Self {
+        let n = scenario.n();
+        let d = &scenario.drone;
+        let params = QuadrotorParams {
+            mass: d.mass,
+            inertia: v3(d.inertia),
+            gravity: d.gravity,
+            thrust_max: d.thrust_max,
+            moment_max: v3(d.moment_max),
+        };
+        let seed = scenario.simulation.seed;
+        let dist = &scenario.disturbance;
+        let disturbances = (0..n)
+            .map(|i| {
+                let mut phase = Vec3::zeros();
+                if dist.random_phase {
+                    let mut r = KeyedRng::new(seed, Purpose::DisturbancePhase, i as u32, 0);
+                    for k in 0..3 {
+                        phase[k] = std::f64::consts::TAU * r.uniform();
+                    }
+                }
+                AttitudeDisturbance {
+                    bias: v3(dist.bias),
+                    amplitude: v3(dist.amplitude),
+                    omega: std::f64::consts::TAU * dist.frequency_hz,
+                    phase,
+                }
+            })
+            .collect();
+        let graph = scenario.graph();
+        Self {
+            quad: Quadrotor { params, model: scenario.control.strategy.model() },
+            dt: scenario.simulation.dt,
+            substeps: scenario.simulation.physics_substeps,
+            r_d: scenario.apf.r_d,
+            seed,
+            obstacles: scenario.obstacles.clone(),
+            neighbours: (0..n)
+                .map(|i| graph.neighbours(i).iter().map(|&(j, _)| j).collect())
+                .collect(),
+            bodies: (0..n).map(|i| BodyState::at_rest(scenario.start_position(i))).collect(),
+            alive: vec![true; n],
+            gusts: vec![Vec3::zeros(); n],
+            wind_mean: v3(scenario.wind.mean),
+            gust_model: OrnsteinUhlenbeck {
+                sigma: v3(scenario.wind.gust_sigma),
+                tau: scenario.wind.gust_tau_s,
+            },
+            disturbances,
+            tick: 0,
+        }
+    }
+
+    /// The tick whose frames are next to be sent.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Simulation time of the current tick, s.
+    pub fn time(&self) -> f64 {
+        self.tick as f64 * self.dt
+    }
+
+    /// Control period, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// True states, in drone-id order.
+    pub fn bodies(&self) -> &[BodyState] {
+        &self.bodies
+    }
+
+    /// Which drones still answer.
+    pub fn alive(&self) -> &[bool] {
+        &self.alive
+    }
+
+    /// The obstacles of the world.
+    pub fn obstacles(&self) -> &[Cylinder] {
+        &self.obstacles
+    }
+
+    /// Declare drone `i` lost: it gets no more frames and its motors are off.
+    pub fn mark_lost(&mut self, i: usize) {
+        self.alive[i] = false;
+    }
+
+    /// The sensor frame of drone `i` at the current tick.
+    pub fn frame(&self, i: usize) -> SensorFrame {
+        let mut f = SensorFrame::empty(self.tick, i as u32);
+        let me = self.bodies[i].p;
+        f.state = self.bodies[i].to_array();
+        for (n, &j) in self.neighbours[i].iter().enumerate() {
+            if self.alive[j] {
+                f.neighbour_alive |= 1 << n;
+            }
+        }
+
+        // Every other body within R_d is perceived, live or not: a fallen drone is
+        // still a thing to avoid. Nearest first, ties by id.
+        let mut near: Vec<(f64, usize)> = (0..self.bodies.len())
+            .filter(|&j| j != i)
+            .map(|j| ((self.bodies[j].p - me).norm(), j))
+            .filter(|&(d, _)| d <= self.r_d)
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if near.len() > MAX_PERCEIVED_DRONES {
+            f.flags |= SensorFrame::FLAG_PERCEPTION_TRUNCATED;
+            near.truncate(MAX_PERCEIVED_DRONES);
+        }
+        for (slot, &(_, j)) in f.drones.iter_mut().zip(&near) {
+            *slot = PerceivedDrone { id: j as u32, _pad: 0, position: self.bodies[j].p.into() };
+        }
+        f.n_drones = near.len() as u32;
+
+        let mut surfaces: Vec<(f64, usize, Vec3, Vec3)> = self
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(k, o)| {
+                let (point, normal) = o.nearest_surface(me);
+                ((me - point).dot(&normal), k, point, normal)
+            })
+            .filter(|s| s.0 <= self.r_d)
+            .collect();
+        surfaces.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        surfaces.truncate(MAX_PERCEIVED_OBSTACLES);
+        for (slot, s) in f.obstacles.iter_mut().zip(&surfaces) {
+            *slot = PerceivedObstacle { point: s.2.into(), normal: s.3.into() };
+        }
+        f.n_obstacles = surfaces.len() as u32;
+        f
+    }
+
+    /// Apply one command per drone (`commands[i]` for drone i; ignored for lost
+    /// drones, whose motors are off), integrate one period and advance the tick.
+    pub fn step(&mut self, commands: &[Command]) {
+        let t = self.time();
+        for i in 0..self.bodies.len() {
+            let act = if self.alive[i] {
+                let c = &commands[i];
+                Actuation { thrust: c.thrust, moments: v3(c.moments), accel: v3(c.accel) }
+            } else {
+                Actuation { thrust: 0.0, moments: Vec3::zeros(), accel: Vec3::zeros() }
+            };
+            let wind = self.wind_mean + self.gusts[i];
+            self.quad.step(
+                &mut self.bodies[i],
+                &act,
+                wind,
+                &self.disturbances[i],
+                t,
+                self.dt,
+                self.substeps,
+            );
+            let mut r = KeyedRng::new(self.seed, Purpose::WindGust, i as u32, self.tick);
+            let normals = [r.normal(), r.normal(), r.normal()];
+            self.gust_model.step(&mut self.gusts[i], normals, self.dt);
+        }
+        self.tick += 1;
+    }
+
+    /// The attitude disturbance D_i(t) acting on drone `i` at time `t`, rad/s².
+    pub fn disturbance(&self, i: usize, t: f64) -> Vec3 {
+        self.disturbances[i].at(t)
+    }
+}

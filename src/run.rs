@@ -1,0 +1,352 @@
+//! Flying a scenario end to end: the run directory, the plant loop over any
+//! [`PlantLink`], the log, the metrics and the summary.
+//!
+//! A run directory (`runs/<name>/`) holds `scenario.toml` (the config used),
+//! `plan.bin` (the leader's path), `log.bin` and `summary.json` (DESIGN.md §8).
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::Vec3;
+use crate::analysis::{FlightMetrics, Summary};
+use crate::config::{Scenario, v3};
+use crate::log::{Event, EventKind, LogError, LogFrame, LogHeader, Record, Recorder, StateHash};
+use crate::msg::{Command, SensorFrame};
+use crate::node::{DroneNode, Plant};
+use crate::planning::{Plan, PlanError};
+use crate::transport::local::ThreadedSwarm;
+use crate::transport::sequential::SequentialLink;
+use crate::transport::{Layout, PlantLink, TransportError};
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The leader's path could not be planned.
+    #[error("planning failed: {0}")]
+    Plan(#[from] PlanError),
+    /// The log could not be written.
+    #[error("log: {0}")]
+    Log(#[from] LogError),
+    /// The lockstep exchange failed.
+    #[error("transport: {0}")]
+    Transport(#[from] TransportError),
+    /// A file of the run directory could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: String,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The layout cannot be flown by this function.
+    #[error("{0}")]
+    Unsupported(String),
+}
+
+/// The files of one run.
+#[derive(Debug, Clone)]
+pub struct RunDir {
+    /// The directory.
+    pub dir: PathBuf,
+}
+
+impl RunDir {
+    /// Create `dir` (and parents) and write the scenario and the plan into it.
+    pub fn create(dir: &Path, scenario: &Scenario, plan: &Plan) -> Result<Self, RunError> {
+        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        let rd = Self { dir: dir.to_path_buf() };
+        write_atomic(&rd.scenario(), scenario.to_toml().as_bytes())?;
+        plan.save(&rd.plan())?;
+        Ok(rd)
+    }
+
+    /// `scenario.toml`.
+    pub fn scenario(&self) -> PathBuf {
+        self.dir.join("scenario.toml")
+    }
+    /// `plan.bin`.
+    pub fn plan(&self) -> PathBuf {
+        self.dir.join("plan.bin")
+    }
+    /// `log.bin`.
+    pub fn log(&self) -> PathBuf {
+        self.dir.join("log.bin")
+    }
+    /// `summary.json`.
+    pub fn summary(&self) -> PathBuf {
+        self.dir.join("summary.json")
+    }
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io { path: path.display().to_string(), source }
+}
+
+/// Write a file through a temporary name, so it is either whole or absent.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
+    let tmp = crate::log::partial_path(path);
+    std::fs::write(&tmp, bytes).map_err(io_err(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io_err(path))
+}
+
+/// A progress bar on stderr; indicatif draws nothing when stderr is not a terminal.
+pub fn progress_bar(len: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    let style = ProgressStyle::with_template(
+        "{msg:>8} [{bar:40}] {pos}/{len} ({percent}%, {elapsed} elapsed, eta {eta})",
+    )
+    .unwrap_or_else(|_| ProgressStyle::default_bar())
+    .progress_chars("=> ");
+    bar.set_style(style);
+    bar.set_message(what.to_string());
+    bar
+}
+
+/// Plan the leader's path of a scenario (with a progress bar when `progress`).
+pub fn plan_scenario(scenario: &Scenario, progress: bool) -> Result<Plan, PlanError> {
+    let bar = progress.then(|| progress_bar(0, "training"));
+    let mut report = |done: u64, total: u64| {
+        if let Some(b) = &bar {
+            b.set_length(total);
+            b.set_position(done);
+        }
+    };
+    let plan = crate::planning::make_plan(
+        &scenario.leader,
+        scenario.planner.as_ref(),
+        &scenario.obstacles,
+        &scenario.airspace,
+        scenario.simulation.seed,
+        &mut report,
+    );
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    plan
+}
+
+/// Number of ticks a scenario flies with a given plan.
+pub fn tick_count(scenario: &Scenario, plan: &Plan) -> u64 {
+    (scenario.duration(plan.duration()) / scenario.simulation.dt).ceil() as u64
+}
+
+/// Everything the plant side keeps during a flight.
+pub struct Flight {
+    scenario: Scenario,
+    plan: Arc<Plan>,
+    plant: Plant,
+    offsets: Vec<Vec3>,
+    metrics: FlightMetrics,
+    hash: StateHash,
+    recorder: Recorder,
+    events: Vec<Event>,
+    ticks: u64,
+    layout: Layout,
+}
+
+impl Flight {
+    /// Prepare a flight of `scenario` along `plan`, logging into `dir`.
+    pub fn new(
+        scenario: &Scenario,
+        plan: Arc<Plan>,
+        layout: Layout,
+        dir: &RunDir,
+    ) -> Result<Self, RunError> {
+        let ticks = tick_count(scenario, &plan);
+        let sim = &scenario.simulation;
+        let header = LogHeader {
+            scenario_toml: scenario.to_toml(),
+            seed: sim.seed,
+            drones: scenario.n() as u32,
+            dt: sim.dt,
+            ticks,
+            log_every: sim.log_every,
+            layout: layout.name().to_string(),
+            software_version: env!("CARGO_PKG_VERSION").to_string(),
+        };
+        let settle_tick = (sim.settle_s / sim.dt).round() as u64;
+        Ok(Self {
+            scenario: scenario.clone(),
+            offsets: scenario.drones.iter().map(|d| v3(d.offset)).collect(),
+            metrics: FlightMetrics::new(
+                scenario.n(),
+                scenario.obstacles.len(),
+                scenario.apf.r_s,
+                settle_tick,
+            ),
+            plant: Plant::new(scenario),
+            plan,
+            hash: StateHash::new(),
+            recorder: Recorder::create(&dir.log(), header)?,
+            events: Vec::new(),
+            ticks,
+            layout,
+        })
+    }
+
+    /// Ticks this flight will run.
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    fn event(&mut self, e: Event) -> Result<(), RunError> {
+        self.recorder.write(&Record::Event(e.clone()))?;
+        self.events.push(e);
+        Ok(())
+    }
+
+    /// Fly every tick over `link`, then write the log's end and `summary.json`.
+    pub fn fly(
+        mut self,
+        link: &mut dyn PlantLink,
+        dir: &RunDir,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<Summary, RunError> {
+        let n = self.scenario.n();
+        let dt = self.plant.dt();
+        let log_every = self.scenario.simulation.log_every;
+        let mut frames: Vec<SensorFrame> = Vec::with_capacity(n);
+        let mut commands = vec![Command::default(); n];
+        let mut states = vec![[0.0; 12]; n];
+        let mut positions = vec![Vec3::zeros(); n];
+        let mut desired = vec![Vec3::zeros(); n];
+        let mut lost_ever = Vec::new();
+        for k in 0..self.ticks {
+            frames.clear();
+            frames.extend((0..n).filter(|&i| self.plant.alive()[i]).map(|i| self.plant.frame(i)));
+            link.send_frames(&frames)?;
+            let lost = link.collect(k, self.plant.alive(), &mut commands)?;
+            for i in lost {
+                self.plant.mark_lost(i);
+                lost_ever.push(i as u32);
+                self.event(Event {
+                    tick: k,
+                    kind: EventKind::DroneLost,
+                    drone: Some(i as u32),
+                    other: None,
+                    detail: format!("drone {i} did not answer tick {k}"),
+                })?;
+            }
+            for (i, c) in commands.iter_mut().enumerate() {
+                if !self.plant.alive()[i] {
+                    *c = Command { tick: k, drone: i as u32, ..Command::default() };
+                }
+            }
+
+            let t = k as f64 * dt;
+            let leader = self.plan.sample(t).p;
+            for (i, b) in self.plant.bodies().iter().enumerate() {
+                states[i] = b.to_array();
+                positions[i] = b.p;
+                desired[i] = leader - self.offsets[i];
+            }
+            self.hash.tick(k, self.plant.alive(), &states, &commands);
+            let new_events = self.metrics.update(
+                k,
+                &positions,
+                self.plant.alive(),
+                &desired,
+                self.plant.obstacles(),
+            );
+            for e in new_events {
+                self.event(e)?;
+            }
+            if k % log_every == 0 {
+                let frame = LogFrame {
+                    tick: k,
+                    states: states.clone(),
+                    commands: commands.clone(),
+                    alive: self.plant.alive().to_vec(),
+                    disturbance: (0..n).map(|i| self.plant.disturbance(i, t).into()).collect(),
+                };
+                self.recorder.write(&Record::Frame(frame))?;
+            }
+            self.plant.step(&commands);
+            progress(k + 1, self.ticks);
+        }
+        link.finish(self.ticks, self.plant.alive())?;
+
+        let hash = self.hash.value();
+        self.recorder.finish(self.ticks, hash)?;
+        let m = &self.metrics;
+        let summary = Summary {
+            scenario: self.scenario.name.clone(),
+            layout: self.layout.name().to_string(),
+            strategy: self.scenario.control.strategy.name().to_string(),
+            seed: self.scenario.simulation.seed,
+            hash: StateHash::hex(hash),
+            ticks: self.ticks,
+            drones: n as u32,
+            duration_s: self.ticks as f64 * dt,
+            min_separation_m: m.min_separation,
+            min_separation_pair: [m.min_separation_at.0, m.min_separation_at.1],
+            min_separation_t_s: m.min_separation_at.2 as f64 * dt,
+            min_obstacle_clearance_m: m.min_clearance.is_finite().then_some(m.min_clearance),
+            rs_violations: m.rs_violations,
+            rs_violation_ticks: m.violation_ticks,
+            rms_formation_error_m: m.rms_settled(),
+            rms_formation_error_whole_m: m.rms_whole(),
+            max_formation_error_settled_m: m.max_settled_error,
+            final_formation_error_m: m.final_error,
+            settle_s: self.scenario.simulation.settle_s,
+            lost_drones: lost_ever,
+            events: self.events,
+        };
+        write_atomic(&dir.summary(), summary.to_json().as_bytes())?;
+        Ok(summary)
+    }
+}
+
+/// Default bound on how long the plant waits for one drone's command.
+pub const DEFAULT_ANSWER_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Fly `scenario` in one process (`sequential` or `threads`), writing the run
+/// directory `out`. The plan is made first unless given.
+pub fn run_in_process(
+    scenario: &Scenario,
+    plan: Option<Plan>,
+    layout: Layout,
+    out: &Path,
+    progress: bool,
+) -> Result<Summary, RunError> {
+    let plan = match plan {
+        Some(p) => p,
+        None => plan_scenario(scenario, progress)?,
+    };
+    let dir = RunDir::create(out, scenario, &plan)?;
+    let plan = Arc::new(plan);
+    let nodes: Vec<DroneNode> =
+        (0..scenario.n()).map(|i| DroneNode::new(scenario, plan.clone(), i)).collect();
+    let flight = Flight::new(scenario, plan, layout, &dir)?;
+    let bar = progress.then(|| progress_bar(flight.ticks(), "flying"));
+    let mut report = |done: u64, total: u64| {
+        if let Some(b) = &bar
+            && (done % 256 == 0 || done == total)
+        {
+            b.set_position(done);
+        }
+    };
+    let summary = match layout {
+        Layout::Sequential => {
+            let mut link = SequentialLink::new(nodes);
+            flight.fly(&mut link, &dir, &mut report)?
+        }
+        Layout::Threads => {
+            let mut link = ThreadedSwarm::spawn(nodes, DEFAULT_ANSWER_TIMEOUT)
+                .map_err(io_err(Path::new("drone threads")))?;
+            flight.fly(&mut link, &dir, &mut report)?
+        }
+        Layout::Processes => {
+            return Err(RunError::Unsupported(
+                "the processes layout is started by `swarmshow launch`".into(),
+            ));
+        }
+    };
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(summary)
+}
