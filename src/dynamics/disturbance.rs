@@ -1,0 +1,170 @@
+//! Disturbances acting on a quadrotor (DESIGN.md §3).
+//!
+//! - [`AttitudeDisturbance`] is the paper's D(t) of the rotational plant
+//!   `Ω̇ = F(Θ,Ω) + G U^Θ + D(t)`: per axis a constant `bias` plus
+//!   `amplitude · sin(omega · t + phase)`, an angular acceleration in rad/s².
+//! - [`OrnsteinUhlenbeck`] is a wind gust w (an acceleration, m/s², added to the
+//!   translational plant `V̇ = … + w`) modelled as a stationary Ornstein–Uhlenbeck
+//!   process per axis with standard deviation `sigma` and correlation time `tau`.
+//!
+//! Both are pure functions of their inputs: the gust's normal draws are supplied by
+//! the caller (from the keyed RNG of `rng.rs`), so this module never draws randomness.
+
+use serde::{Deserialize, Serialize};
+
+use crate::Vec3;
+
+/// Attitude disturbance D(t) = bias + amplitude ∘ sin(omega t + phase), per axis (φ, θ, ψ).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct AttitudeDisturbance {
+    /// Constant part of D per axis, rad/s² (e.g. 0.5).
+    pub bias: Vec3,
+    /// Amplitude of the sinusoidal part per axis, rad/s² (e.g. 0.3).
+    pub amplitude: Vec3,
+    /// Angular frequency ω of the sinusoid, shared by the three axes, rad/s (e.g. 1.0).
+    pub omega: f64,
+    /// Phase of the sinusoid per axis, rad (seeded per drone, in [0, 2π)).
+    pub phase: Vec3,
+}
+
+impl AttitudeDisturbance {
+    /// No disturbance: D(t) = 0 for all t.
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// D(t), rad/s², at simulation time `t` (s).
+    pub fn at(&self, t: f64) -> Vec3 {
+        let wave = Vec3::new(
+            (self.omega * t + self.phase.x).sin(),
+            (self.omega * t + self.phase.y).sin(),
+            (self.omega * t + self.phase.z).sin(),
+        );
+        self.bias + self.amplitude.component_mul(&wave)
+    }
+}
+
+/// Wind gust as a stationary Ornstein–Uhlenbeck process, independent per axis.
+///
+/// The process `dg = −g/τ dt + σ √(2/τ) dW` has stationary standard deviation σ and
+/// autocorrelation `e^{−|Δt|/τ}`. [`OrnsteinUhlenbeck::step`] uses its exact
+/// discretisation, so the statistics do not depend on the step `dt`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct OrnsteinUhlenbeck {
+    /// Stationary standard deviation σ of the gust per axis (x, y, z world), m/s² (e.g. 0.5, 0.5, 0.2).
+    pub sigma: Vec3,
+    /// Correlation time τ, s (e.g. 2.0). τ ≤ 0 disables the gusts.
+    pub tau: f64,
+}
+
+impl OrnsteinUhlenbeck {
+    /// No gusts (σ = 0, τ = 0).
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// Whether this process produces any gust at all.
+    pub fn is_active(&self) -> bool {
+        self.tau > 0.0 && self.sigma != Vec3::zeros()
+    }
+
+    /// A draw from the stationary distribution, σ ∘ n, to start a gust without a
+    /// transient. `normals` are three standard normal draws from the caller.
+    pub fn stationary_sample(&self, normals: [f64; 3]) -> Vec3 {
+        if !self.is_active() {
+            return Vec3::zeros();
+        }
+        self.sigma.component_mul(&Vec3::from(normals))
+    }
+
+    /// Advance the gust `gust` (m/s²) by `dt` seconds with the exact discretisation
+    /// `g ← g e^{−dt/τ} + σ √(1 − e^{−2dt/τ}) n`, where `normals` are three standard
+    /// normal draws supplied by the caller.
+    ///
+    /// An inactive process (τ ≤ 0 or σ = 0) sets the gust to zero.
+    pub fn step(&self, gust: &mut Vec3, normals: [f64; 3], dt: f64) {
+        debug_assert!(dt >= 0.0, "OU step with negative dt {dt}");
+        if !self.is_active() {
+            *gust = Vec3::zeros();
+            return;
+        }
+        let decay = (-dt / self.tau).exp();
+        // 1 − e^{−2dt/τ} written with exp_m1 so it stays accurate for dt ≪ τ.
+        let diffusion = (-(-2.0 * dt / self.tau).exp_m1()).max(0.0).sqrt();
+        let n = Vec3::from(normals);
+        *gust = *gust * decay + self.sigma.component_mul(&n) * diffusion;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn attitude_disturbance_is_bias_plus_sinusoid() {
+        let d = AttitudeDisturbance {
+            bias: Vec3::new(0.5, -0.4, 0.1),
+            amplitude: Vec3::new(0.3, 0.2, 0.0),
+            omega: 2.0,
+            phase: Vec3::new(0.0, std::f64::consts::FRAC_PI_2, 1.0),
+        };
+        let at0 = d.at(0.0);
+        assert!((at0.x - 0.5).abs() < 1e-15);
+        assert!((at0.y - (-0.4 + 0.2)).abs() < 1e-15);
+        assert!((at0.z - 0.1).abs() < 1e-15);
+        let t = 0.3;
+        assert!((d.at(t).x - (0.5 + 0.3 * (2.0 * t).sin())).abs() < 1e-15);
+        assert_eq!(AttitudeDisturbance::none().at(12.3), Vec3::zeros());
+    }
+
+    #[test]
+    fn inactive_gust_stays_zero() {
+        let mut g = Vec3::new(1.0, 2.0, 3.0);
+        OrnsteinUhlenbeck {
+            sigma: Vec3::new(1.0, 1.0, 1.0),
+            tau: 0.0,
+        }
+        .step(&mut g, [1.0; 3], 0.01);
+        assert_eq!(g, Vec3::zeros());
+        OrnsteinUhlenbeck {
+            sigma: Vec3::zeros(),
+            tau: 2.0,
+        }
+        .step(&mut g, [1.0; 3], 0.01);
+        assert_eq!(g, Vec3::zeros());
+    }
+
+    #[test]
+    fn gust_decays_with_correlation_time_without_noise() {
+        let ou = OrnsteinUhlenbeck {
+            sigma: Vec3::new(1.0, 1.0, 1.0),
+            tau: 2.0,
+        };
+        let mut g = Vec3::new(1.0, -2.0, 0.5);
+        for _ in 0..1000 {
+            ou.step(&mut g, [0.0; 3], 0.002);
+        }
+        // After t = 2 s = τ the mean has decayed by e^{-1}.
+        let e = (-1.0f64).exp();
+        assert!((g - Vec3::new(1.0, -2.0, 0.5) * e).norm() < 1e-12);
+    }
+
+    #[test]
+    fn gust_variance_is_stationary_for_any_step() {
+        // With g ~ N(0, σ²), one exact step keeps Var = σ² e^{-2dt/τ} + σ²(1 - e^{-2dt/τ}) = σ².
+        let ou = OrnsteinUhlenbeck {
+            sigma: Vec3::new(0.7, 0.7, 0.7),
+            tau: 1.5,
+        };
+        for dt in [1e-4, 0.002, 0.5, 10.0] {
+            let a = (-dt / ou.tau).exp();
+            let b = (1.0 - (-2.0 * dt / ou.tau).exp()).sqrt() * 0.7;
+            let var = 0.49 * a * a + b * b;
+            assert!((var - 0.49).abs() < 1e-12, "dt {dt}: var {var}");
+            // And the implementation uses exactly that gain for the noise.
+            let mut g = Vec3::zeros();
+            ou.step(&mut g, [1.0, 0.0, 0.0], dt);
+            assert!((g.x - b).abs() < 1e-12 * b.max(1.0));
+        }
+    }
+}

@@ -1,0 +1,17 @@
+//! Quadrotor models (DESIGN.md §3): point mass and Euler-angle 6-DOF, RK4 with
+//! substeps, attitude disturbance and wind.
+//!
+//! - [`quadrotor`]: the plant equations ẍ = (T/m)(…) + w, Θ̇ = Ω,
+//!   Ω̇ = F(Θ,Ω) + G U^Θ + D(t), the point-mass baseline Ṗ = V, V̇ = U^P + w, actuator
+//!   limits and the ground plane;
+//! - [`disturbance`]: D(t) = bias + amplitude ∘ sin(ω t + phase) and the
+//!   Ornstein–Uhlenbeck wind gust.
+
+pub mod disturbance;
+pub mod quadrotor;
+
+pub use disturbance::{AttitudeDisturbance, OrnsteinUhlenbeck};
+pub use quadrotor::{
+    Actuation, BodyState, Model, Quadrotor, QuadrotorParams, rotational_coupling,
+    translational_accel,
+};
