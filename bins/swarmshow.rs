@@ -12,9 +12,13 @@ use swarmshow::run::run_in_process;
 use swarmshow::transport::Layout;
 
 #[derive(Parser)]
-#[command(name = "swarmshow", version, about = "Formation drone light-show simulator: \
+#[command(
+    name = "swarmshow",
+    version,
+    about = "Formation drone light-show simulator: \
     Q-learning leader path, consensus + APF followers, ESO-backstepping attitude control, \
-    one process per drone over iceoryx2 shared memory")]
+    one process per drone over iceoryx2 shared memory"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -51,7 +55,13 @@ fn default_out(scenario: &Scenario) -> PathBuf {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Run { config, out, layout, seed, json } => {
+        Command::Run {
+            config,
+            out,
+            layout,
+            seed,
+            json,
+        } => {
             let mut scenario = load(&config)?;
             if let Some(s) = seed {
                 scenario.simulation.seed = s;

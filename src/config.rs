@@ -10,11 +10,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::Vec3;
 use crate::control::strategy::Strategy;
 use crate::formation::Graph;
 use crate::msg::{MAX_DELAY_TICKS, MAX_DRONES, MAX_NEIGHBOURS};
 use crate::planning::{LeaderConfig, PlannerConfig};
-use crate::Vec3;
 
 /// Why a scenario could not be loaded.
 #[derive(Debug, thiserror::Error)]
@@ -59,7 +59,10 @@ pub struct Invalid {
 impl Invalid {
     /// A failure of `field` with `message`.
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self { field: field.into(), message: message.into() }
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
     }
 }
 
@@ -258,7 +261,13 @@ pub struct ApfConfig {
 
 impl Default for ApfConfig {
     fn default() -> Self {
-        Self { eta: 0.7, r_s: 0.5, r_d: 3.0, epsilon: 0.01, force_max: 20.0 }
+        Self {
+            eta: 0.7,
+            r_s: 0.5,
+            r_d: 3.0,
+            epsilon: 0.01,
+            force_max: 20.0,
+        }
     }
 }
 
@@ -317,7 +326,12 @@ pub struct DisturbanceConfig {
 
 impl Default for DisturbanceConfig {
     fn default() -> Self {
-        Self { bias: [0.0; 3], amplitude: [0.0; 3], frequency_hz: 0.5, random_phase: true }
+        Self {
+            bias: [0.0; 3],
+            amplitude: [0.0; 3],
+            frequency_hz: 0.5,
+            random_phase: true,
+        }
     }
 }
 
@@ -335,7 +349,11 @@ pub struct WindConfig {
 
 impl Default for WindConfig {
     fn default() -> Self {
-        Self { mean: [0.0; 3], gust_sigma: [0.0; 3], gust_tau_s: 2.0 }
+        Self {
+            mean: [0.0; 3],
+            gust_sigma: [0.0; 3],
+            gust_tau_s: 2.0,
+        }
     }
 }
 
@@ -348,15 +366,19 @@ impl Scenario {
     /// Read, parse and validate a scenario file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ConfigError::Io { path: shown.clone(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            path: shown.clone(),
+            source,
+        })?;
         Self::from_toml(&text, &shown)
     }
 
     /// Parse and validate a scenario from TOML text; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let scenario: Scenario = toml::from_str(text)
-            .map_err(|e| ConfigError::Parse { path: origin.to_string(), message: e.to_string() })?;
+        let scenario: Scenario = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
         scenario.validate().map_err(|e| ConfigError::Invalid {
             path: origin.to_string(),
             field: e.field,
@@ -385,7 +407,12 @@ impl Scenario {
     pub fn leader_start(&self) -> Vec3 {
         match &self.planner {
             Some(p) => v3(p.start),
-            None => self.leader.waypoints.first().map(|w| v3(*w)).unwrap_or_default(),
+            None => self
+                .leader
+                .waypoints
+                .first()
+                .map(|w| v3(*w))
+                .unwrap_or_default(),
         }
     }
 
@@ -400,7 +427,9 @@ impl Scenario {
 
     /// Flight duration for a leader path of `path_duration` seconds.
     pub fn duration(&self, path_duration: f64) -> f64 {
-        self.simulation.duration_s.unwrap_or(path_duration + self.simulation.hold_s)
+        self.simulation
+            .duration_s
+            .unwrap_or(path_duration + self.simulation.hold_s)
     }
 
     /// Check every value; the first failure names its field and the allowed range.
@@ -427,7 +456,12 @@ impl Scenario {
     fn validate_simulation(&self) -> Check {
         let s = &self.simulation;
         range("simulation.dt", s.dt, 1e-5, 0.05)?;
-        int_range("simulation.physics_substeps", s.physics_substeps as u64, 1, 100)?;
+        int_range(
+            "simulation.physics_substeps",
+            s.physics_substeps as u64,
+            1,
+            100,
+        )?;
         if let Some(d) = s.duration_s {
             range("simulation.duration_s", d, s.dt, 86_400.0)?;
         }
@@ -483,7 +517,12 @@ impl Scenario {
         }
         range("control.filter_wn", c.filter_wn, 1e-3, 1e4)?;
         range("control.filter_zeta", c.filter_zeta, 0.1, 10.0)?;
-        int_range("control.max_age_ticks", c.max_age_ticks as u64, 0, 1_000_000)?;
+        int_range(
+            "control.max_age_ticks",
+            c.max_age_ticks as u64,
+            0,
+            1_000_000,
+        )?;
         // A discrete loop at period dt is only trustworthy when its fastest mode is
         // well below the sampling rate: |λ|·dt ≤ 0.5 (forward-Euler/RK4 with
         // zero-order hold both stay stable and accurate there).
@@ -553,7 +592,10 @@ impl Scenario {
             if !box_.max[k].is_finite() || box_.max[k] <= box_.min[k] {
                 return Err(Invalid::new(
                     format!("airspace.max[{k}]"),
-                    format!("{} must exceed airspace.min[{k}] = {}", box_.max[k], box_.min[k]),
+                    format!(
+                        "{} must exceed airspace.min[{k}] = {}",
+                        box_.max[k], box_.min[k]
+                    ),
                 ));
             }
         }
@@ -593,7 +635,10 @@ impl Scenario {
         if g.pinning.len() != n {
             return Err(Invalid::new(
                 "graph.pinning",
-                format!("{} gains given for {n} drones: give one b_i per drone", g.pinning.len()),
+                format!(
+                    "{} gains given for {n} drones: give one b_i per drone",
+                    g.pinning.len()
+                ),
             ));
         }
         for (i, b) in g.pinning.iter().enumerate() {
@@ -617,7 +662,10 @@ impl Scenario {
                 return Err(Invalid::new(field, format!("self-loop on drone {}", e.a)));
             }
             if !seen.insert((e.a.min(e.b), e.a.max(e.b))) {
-                return Err(Invalid::new(field, format!("edge {}–{} given twice", e.a, e.b)));
+                return Err(Invalid::new(
+                    field,
+                    format!("edge {}–{} given twice", e.a, e.b),
+                ));
             }
             range(&format!("{field}.weight"), e.weight, 1e-9, 1e6)?;
         }
@@ -663,9 +711,19 @@ impl Scenario {
         let d = &self.disturbance;
         for k in 0..3 {
             range(&format!("disturbance.bias[{k}]"), d.bias[k], -1e4, 1e4)?;
-            range(&format!("disturbance.amplitude[{k}]"), d.amplitude[k], 0.0, 1e4)?;
+            range(
+                &format!("disturbance.amplitude[{k}]"),
+                d.amplitude[k],
+                0.0,
+                1e4,
+            )?;
             range(&format!("wind.mean[{k}]"), self.wind.mean[k], -100.0, 100.0)?;
-            range(&format!("wind.gust_sigma[{k}]"), self.wind.gust_sigma[k], 0.0, 100.0)?;
+            range(
+                &format!("wind.gust_sigma[{k}]"),
+                self.wind.gust_sigma[k],
+                0.0,
+                100.0,
+            )?;
         }
         range("disturbance.frequency_hz", d.frequency_hz, 0.0, 1e3)?;
         range("wind.gust_tau_s", self.wind.gust_tau_s, 1e-3, 1e6)
@@ -677,7 +735,10 @@ pub fn range(field: &str, value: f64, lo: f64, hi: f64) -> Check {
     if value.is_finite() && value >= lo && value <= hi {
         Ok(())
     } else {
-        Err(Invalid::new(field, format!("{value} is outside the allowed range [{lo}, {hi}]")))
+        Err(Invalid::new(
+            field,
+            format!("{value} is outside the allowed range [{lo}, {hi}]"),
+        ))
     }
 }
 
@@ -686,12 +747,14 @@ pub fn int_range(field: &str, value: u64, lo: u64, hi: u64) -> Check {
     if value >= lo && value <= hi {
         Ok(())
     } else {
-        Err(Invalid::new(field, format!("{value} is outside the allowed range [{lo}, {hi}]")))
+        Err(Invalid::new(
+            field,
+            format!("{value} is outside the allowed range [{lo}, {hi}]"),
+        ))
     }
 }
 
 // --- geometry shared by the plant, the planner and the analysis -----------------
-
 
 /// A vertical cylindrical obstacle of finite height.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -717,7 +780,11 @@ impl Cylinder {
         let r = (dx * dx + dy * dy).sqrt();
         // Horizontal unit direction from the axis; +x on the axis itself (a fixed,
         // deterministic choice for a degenerate case).
-        let (ux, uy) = if r > 0.0 { (dx / r, dy / r) } else { (1.0, 0.0) };
+        let (ux, uy) = if r > 0.0 {
+            (dx / r, dy / r)
+        } else {
+            (1.0, 0.0)
+        };
         let inside_z = p.z >= self.z_min && p.z <= self.z_max;
         if inside_z && r <= self.radius {
             // Inside: the nearest of the side wall and the two caps.
@@ -738,7 +805,11 @@ impl Cylinder {
         let point = Vec3::new(cx + ux * rr, cy + uy * rr, z);
         let diff = p - point;
         let n = diff.norm();
-        let normal = if n > 0.0 { diff / n } else { Vec3::new(ux, uy, 0.0) };
+        let normal = if n > 0.0 {
+            diff / n
+        } else {
+            Vec3::new(ux, uy, 0.0)
+        };
         (point, normal)
     }
 

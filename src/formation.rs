@@ -67,8 +67,9 @@ impl Graph {
     pub fn unpinned_component_member(&self, alive: &[bool]) -> Option<usize> {
         let n = self.n();
         let mut reached = vec![false; n];
-        let mut stack: Vec<usize> =
-            (0..n).filter(|&i| alive[i] && self.pinning[i] > 0.0).collect();
+        let mut stack: Vec<usize> = (0..n)
+            .filter(|&i| alive[i] && self.pinning[i] > 0.0)
+            .collect();
         for &i in &stack {
             reached[i] = true;
         }
@@ -104,7 +105,10 @@ impl Graph {
             }
         }
         let eig = lb.symmetric_eigen();
-        eig.eigenvalues.iter().copied().fold(f64::INFINITY, f64::min)
+        eig.eigenvalues
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
     }
 }
 
@@ -128,10 +132,17 @@ mod tests {
     fn unpinned_component_is_found() {
         let g = Graph::new(4, &[edge(0, 1), edge(2, 3)], &[1.0, 0.0, 0.0, 0.0]);
         assert_eq!(g.unpinned_component_member(&[true; 4]), Some(2));
-        let connected = Graph::new(4, &[edge(0, 1), edge(1, 2), edge(2, 3)], &[1.0, 0.0, 0.0, 0.0]);
+        let connected = Graph::new(
+            4,
+            &[edge(0, 1), edge(1, 2), edge(2, 3)],
+            &[1.0, 0.0, 0.0, 0.0],
+        );
         assert_eq!(connected.unpinned_component_member(&[true; 4]), None);
         // Losing drone 1 cuts 2 and 3 off from the pinned drone 0.
-        assert_eq!(connected.unpinned_component_member(&[true, false, true, true]), Some(2));
+        assert_eq!(
+            connected.unpinned_component_member(&[true, false, true, true]),
+            Some(2)
+        );
     }
 
     #[test]

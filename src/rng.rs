@@ -87,7 +87,10 @@ mod tests {
         // Interleave unrelated draws: the keyed value must not move.
         let _ = uniform(7, Purpose::WindGust, 2, 1000);
         let _ = uniform(7, Purpose::PacketLoss, 3, 999);
-        assert_eq!(a.to_bits(), uniform(7, Purpose::WindGust, 3, 1000).to_bits());
+        assert_eq!(
+            a.to_bits(),
+            uniform(7, Purpose::WindGust, 3, 1000).to_bits()
+        );
     }
 
     #[test]

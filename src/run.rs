@@ -57,9 +57,11 @@ impl RunDir {
     /// Create `dir` (and parents) and write the scenario and the plan into it.
     pub fn create(dir: &Path, scenario: &Scenario, plan: &Plan) -> Result<Self, RunError> {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
-        let rd = Self { dir: dir.to_path_buf() };
+        let rd = Self {
+            dir: dir.to_path_buf(),
+        };
         write_atomic(&rd.scenario(), scenario.to_toml().as_bytes())?;
-        plan.save(&rd.plan())?;
+        plan.save(rd.plan())?;
         Ok(rd)
     }
 
@@ -82,7 +84,10 @@ impl RunDir {
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
-    move |source| RunError::Io { path: path.display().to_string(), source }
+    move |source| RunError::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 /// Write a file through a temporary name, so it is either whole or absent.
@@ -216,7 +221,11 @@ impl Flight {
         let mut lost_ever = Vec::new();
         for k in 0..self.ticks {
             frames.clear();
-            frames.extend((0..n).filter(|&i| self.plant.alive()[i]).map(|i| self.plant.frame(i)));
+            frames.extend(
+                (0..n)
+                    .filter(|&i| self.plant.alive()[i])
+                    .map(|i| self.plant.frame(i)),
+            );
             link.send_frames(&frames)?;
             let lost = link.collect(k, self.plant.alive(), &mut commands)?;
             for i in lost {
@@ -232,7 +241,11 @@ impl Flight {
             }
             for (i, c) in commands.iter_mut().enumerate() {
                 if !self.plant.alive()[i] {
-                    *c = Command { tick: k, drone: i as u32, ..Command::default() };
+                    *c = Command {
+                        tick: k,
+                        drone: i as u32,
+                        ..Command::default()
+                    };
                 }
             }
 
@@ -260,7 +273,9 @@ impl Flight {
                     states: states.clone(),
                     commands: commands.clone(),
                     alive: self.plant.alive().to_vec(),
-                    disturbance: (0..n).map(|i| self.plant.disturbance(i, t).into()).collect(),
+                    disturbance: (0..n)
+                        .map(|i| self.plant.disturbance(i, t).into())
+                        .collect(),
                 };
                 self.recorder.write(&Record::Frame(frame))?;
             }
@@ -318,8 +333,9 @@ pub fn run_in_process(
     };
     let dir = RunDir::create(out, scenario, &plan)?;
     let plan = Arc::new(plan);
-    let nodes: Vec<DroneNode> =
-        (0..scenario.n()).map(|i| DroneNode::new(scenario, plan.clone(), i)).collect();
+    let nodes: Vec<DroneNode> = (0..scenario.n())
+        .map(|i| DroneNode::new(scenario, plan.clone(), i))
+        .collect();
     let flight = Flight::new(scenario, plan, layout, &dir)?;
     let bar = progress.then(|| progress_bar(flight.ticks(), "flying"));
     let mut report = |done: u64, total: u64| {

@@ -30,7 +30,10 @@ fn root() -> PathBuf {
 fn every_config_file_loads_and_validates() {
     let mut files = Vec::new();
     toml_files(&root().join("config"), &mut files);
-    assert!(files.iter().any(|f| f.ends_with("paper.toml")), "config/paper.toml is missing");
+    assert!(
+        files.iter().any(|f| f.ends_with("paper.toml")),
+        "config/paper.toml is missing"
+    );
     for f in &files {
         if let Err(e) = Scenario::load(f) {
             panic!("{e}");
@@ -49,7 +52,11 @@ fn the_minimal_fixture_is_valid() {
 fn every_bad_file_is_refused_naming_its_field() {
     let mut files = Vec::new();
     toml_files(&root().join("tests/fixtures/bad_config"), &mut files);
-    assert!(files.len() >= 10, "expected the bad-config fixtures, found {}", files.len());
+    assert!(
+        files.len() >= 10,
+        "expected the bad-config fixtures, found {}",
+        files.len()
+    );
     for f in &files {
         let text = std::fs::read_to_string(f).expect("fixture readable");
         let field = text
@@ -60,7 +67,10 @@ fn every_bad_file_is_refused_naming_its_field() {
             .trim()
             .to_string();
         match Scenario::load(f) {
-            Ok(_) => panic!("{} was accepted; expected an error naming {field}", f.display()),
+            Ok(_) => panic!(
+                "{} was accepted; expected an error naming {field}",
+                f.display()
+            ),
             Err(e) => {
                 let msg = e.to_string();
                 assert!(
@@ -90,10 +100,17 @@ fn with_swarm(n: usize, edges: &[(usize, usize)]) -> String {
     let base = minimal();
     let head = base.split("[graph]").next().expect("graph section");
     let mut s = head.to_string();
-    let list: Vec<String> = edges.iter().map(|(a, b)| format!("{{ a = {a}, b = {b} }}")).collect();
+    let list: Vec<String> = edges
+        .iter()
+        .map(|(a, b)| format!("{{ a = {a}, b = {b} }}"))
+        .collect();
     let mut pinning = vec!["0.0"; n];
     pinning[0] = "1.0";
-    s += &format!("[graph]\nedges = [{}]\npinning = [{}]\n\n", list.join(", "), pinning.join(", "));
+    s += &format!(
+        "[graph]\nedges = [{}]\npinning = [{}]\n\n",
+        list.join(", "),
+        pinning.join(", ")
+    );
     for i in 0..n {
         s += &format!("[[drones]]\noffset = [{}.0, 0.0, 0.0]\n\n", 2 * i);
     }
@@ -108,7 +125,10 @@ fn too_many_drones_for_the_messages_is_refused() {
     let edges: Vec<_> = (1..n).map(|i| (i - 1, i)).collect();
     let err = Scenario::from_toml(&with_swarm(n, &edges), "generated.toml").unwrap_err();
     let msg = err.to_string();
-    assert!(msg.contains("drones") && msg.contains(&n.to_string()), "{msg}");
+    assert!(
+        msg.contains("drones") && msg.contains(&n.to_string()),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -117,7 +137,10 @@ fn too_many_neighbours_for_the_messages_is_refused() {
     let edges: Vec<_> = (1..n).map(|i| (0, i)).collect();
     let err = Scenario::from_toml(&with_swarm(n, &edges), "generated.toml").unwrap_err();
     let msg = err.to_string();
-    assert!(msg.contains("graph.edges") && msg.contains("neighbours"), "{msg}");
+    assert!(
+        msg.contains("graph.edges") && msg.contains("neighbours"),
+        "{msg}"
+    );
     // One fewer neighbour fits.
     let edges: Vec<_> = (1..n - 1).map(|i| (0, i)).collect();
     Scenario::from_toml(&with_swarm(n - 1, &edges), "generated.toml").expect("fits");

@@ -197,10 +197,27 @@ mod tests {
 
     #[test]
     fn clearance_to_a_cylinder() {
-        let o = Cylinder { center: [0.0, 0.0], radius: 1.0, z_min: 0.0, z_max: 10.0 };
+        let o = Cylinder {
+            center: [0.0, 0.0],
+            radius: 1.0,
+            z_min: 0.0,
+            z_max: 10.0,
+        };
         let mut m = FlightMetrics::new(1, 1, 0.5, 0);
-        m.update(0, &[Vec3::new(2.5, 0.0, 5.0)], &[true], &[Vec3::zeros()], &[o]);
-        m.update(1, &[Vec3::new(0.0, 1.2, 5.0)], &[true], &[Vec3::zeros()], &[o]);
+        m.update(
+            0,
+            &[Vec3::new(2.5, 0.0, 5.0)],
+            &[true],
+            &[Vec3::zeros()],
+            &[o],
+        );
+        m.update(
+            1,
+            &[Vec3::new(0.0, 1.2, 5.0)],
+            &[true],
+            &[Vec3::zeros()],
+            &[o],
+        );
         assert!((m.min_clearance - 0.2).abs() < 1e-12);
         assert_eq!(m.rs_violations, 1);
     }

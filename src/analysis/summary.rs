@@ -62,7 +62,11 @@ impl Summary {
 
 impl fmt::Display for Summary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(f, "scenario          {} ({}, {} layout)", self.scenario, self.strategy, self.layout)?;
+        writeln!(
+            f,
+            "scenario          {} ({}, {} layout)",
+            self.scenario, self.strategy, self.layout
+        )?;
         writeln!(
             f,
             "flight            {} drones, {} ticks, {:.2} s simulated, seed {}",

@@ -23,7 +23,9 @@ impl Default for StateHash {
 impl StateHash {
     /// The hash of an empty run.
     pub fn new() -> Self {
-        Self { h: 0xcbf2_9ce4_8422_2325 }
+        Self {
+            h: 0xcbf2_9ce4_8422_2325,
+        }
     }
 
     fn word(&mut self, w: u64) {

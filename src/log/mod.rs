@@ -138,7 +138,10 @@ pub enum Record {
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> LogError + '_ {
-    move |source| LogError::Io { path: path.display().to_string(), source }
+    move |source| LogError::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 /// Writes a log to `<path>.partial` and renames it to `<path>` on [`Recorder::finish`],
@@ -157,8 +160,13 @@ impl Recorder {
         let file = File::create(&partial).map_err(io(&partial))?;
         let mut out = BufWriter::new(file);
         out.write_all(LOG_MAGIC).map_err(io(&partial))?;
-        out.write_all(&LOG_FORMAT_VERSION.to_le_bytes()).map_err(io(&partial))?;
-        let mut r = Self { path: path.to_path_buf(), partial, out };
+        out.write_all(&LOG_FORMAT_VERSION.to_le_bytes())
+            .map_err(io(&partial))?;
+        let mut r = Self {
+            path: path.to_path_buf(),
+            partial,
+            out,
+        };
         r.write(&Record::Header(header))?;
         Ok(r)
     }
@@ -209,16 +217,23 @@ impl RunLog {
     /// Read a complete log; a truncated or damaged file is an error.
     pub fn read(path: &Path) -> Result<Self, LogError> {
         let shown = path.display().to_string();
-        let format = |message: String| LogError::Format { path: shown.clone(), message };
+        let format = |message: String| LogError::Format {
+            path: shown.clone(),
+            message,
+        };
         let file = File::open(path).map_err(io(path))?;
         let mut input = BufReader::new(file);
         let mut magic = [0u8; 8];
-        input.read_exact(&mut magic).map_err(|_| format("too short for a log".into()))?;
+        input
+            .read_exact(&mut magic)
+            .map_err(|_| format("too short for a log".into()))?;
         if &magic != LOG_MAGIC {
             return Err(format("not a swarmshow log (bad magic)".into()));
         }
         let mut version = [0u8; 4];
-        input.read_exact(&mut version).map_err(|_| format("too short for a log".into()))?;
+        input
+            .read_exact(&mut version)
+            .map_err(|_| format("too short for a log".into()))?;
         let version = u32::from_le_bytes(version);
         if version != LOG_FORMAT_VERSION {
             return Err(format(format!(
@@ -240,7 +255,13 @@ impl RunLog {
                 Record::Frame(f) => frames.push(f),
                 Record::Event(e) => events.push(e),
                 Record::End { ticks, hash } => {
-                    return Ok(Self { header, frames, events, ticks, hash });
+                    return Ok(Self {
+                        header,
+                        frames,
+                        events,
+                        ticks,
+                        hash,
+                    });
                 }
                 Record::Header(_) => return Err(format("second header".into())),
             }

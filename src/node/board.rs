@@ -43,7 +43,12 @@ impl ShareBoard {
     /// A board for neighbours `ids` (sorted by id).
     pub fn new(ids: Vec<usize>, policy: StalePolicy, max_age: u64) -> Self {
         let slots = vec![Slot::default(); ids.len()];
-        Self { ids, slots, policy, max_age }
+        Self {
+            ids,
+            slots,
+            policy,
+            max_age,
+        }
     }
 
     /// Accept a share; shares from drones that are not neighbours are ignored (a
@@ -88,7 +93,11 @@ mod tests {
     use super::*;
 
     fn share(drone: u32, tick: u64) -> Share {
-        Share { tick, drone, ..Share::default() }
+        Share {
+            tick,
+            drone,
+            ..Share::default()
+        }
     }
 
     #[test]

@@ -85,7 +85,10 @@ impl DroneNode {
             thrust_max: scenario.drone.thrust_max,
             moment_max: v3(scenario.drone.moment_max),
             yaw: scenario.leader.yaw_deg.to_radians(),
-            consensus: ConsensusLaw { k1: v3(c.k1_p), k2: v3(c.k2_p) },
+            consensus: ConsensusLaw {
+                k1: v3(c.k1_p),
+                k2: v3(c.k2_p),
+            },
             field: RepulsiveField {
                 eta: scenario.apf.eta,
                 r_s: scenario.apf.r_s,
@@ -94,7 +97,11 @@ impl DroneNode {
                 force_max: scenario.apf.force_max,
             },
             filter: CommandFilter::new(c.filter_wn, c.filter_zeta, start.theta),
-            attitude: BacksteppingAttitude { k1: v3(c.k1_att), k2: v3(c.k2_att), inertia },
+            attitude: BacksteppingAttitude {
+                k1: v3(c.k1_att),
+                k2: v3(c.k2_att),
+                inertia,
+            },
             eso,
             neighbour_errors: Vec::with_capacity(neighbours.len()),
             plan,
@@ -142,7 +149,9 @@ impl DroneNode {
                 }
             }
         }
-        let mut u = self.consensus.control(p_err, v_err, self.pinning, &self.neighbour_errors);
+        let mut u = self
+            .consensus
+            .control(p_err, v_err, self.pinning, &self.neighbour_errors);
 
         let (f_apf, capped) = if self.strategy.uses_apf() {
             self.repulsion(state.p, frame)
@@ -162,12 +171,18 @@ impl DroneNode {
             apf_capped: capped,
             ..Telemetry::default()
         };
-        let mut command = Command { tick: k, drone: self.id as u32, ..Command::default() };
+        let mut command = Command {
+            tick: k,
+            drone: self.id as u32,
+            ..Command::default()
+        };
         match self.strategy.model() {
             Model::PointMass => command.accel = u.into(),
             Model::EulerSixDof => {
                 let ta = thrust_attitude(u, self.yaw, self.mass, self.gravity, self.tilt_max);
-                let cmd = self.filter.step(Vec3::new(ta.phi, ta.theta, self.yaw), self.dt);
+                let cmd = self
+                    .filter
+                    .step(Vec3::new(ta.phi, ta.theta, self.yaw), self.dt);
                 let d_hat = self.eso.as_ref().map_or_else(Vec3::zeros, |e| e.estimate());
                 let raw = self.attitude.control(state.theta, state.omega, &cmd, d_hat);
                 // The observer must see the moment the plant will really apply.
@@ -182,8 +197,13 @@ impl DroneNode {
             }
         }
         command.telemetry = telemetry;
-        let share =
-            Share { tick: k, drone: self.id as u32, _pad: 0, p_err: p_err.into(), v_err: v_err.into() };
+        let share = Share {
+            tick: k,
+            drone: self.id as u32,
+            _pad: 0,
+            p_err: p_err.into(),
+            v_err: v_err.into(),
+        };
         (share, command)
     }
 

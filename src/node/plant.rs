@@ -68,7 +68,10 @@ impl Plant {
             .collect();
         let graph = scenario.graph();
         Self {
-            quad: Quadrotor { params, model: scenario.control.strategy.model() },
+            quad: Quadrotor {
+                params,
+                model: scenario.control.strategy.model(),
+            },
             dt: scenario.simulation.dt,
             substeps: scenario.simulation.physics_substeps,
             r_d: scenario.apf.r_d,
@@ -77,7 +80,9 @@ impl Plant {
             neighbours: (0..n)
                 .map(|i| graph.neighbours(i).iter().map(|&(j, _)| j).collect())
                 .collect(),
-            bodies: (0..n).map(|i| BodyState::at_rest(scenario.start_position(i))).collect(),
+            bodies: (0..n)
+                .map(|i| BodyState::at_rest(scenario.start_position(i)))
+                .collect(),
             alive: vec![true; n],
             gusts: vec![Vec3::zeros(); n],
             wind_mean: v3(scenario.wind.mean),
@@ -149,7 +154,11 @@ impl Plant {
             near.truncate(MAX_PERCEIVED_DRONES);
         }
         for (slot, &(_, j)) in f.drones.iter_mut().zip(&near) {
-            *slot = PerceivedDrone { id: j as u32, _pad: 0, position: self.bodies[j].p.into() };
+            *slot = PerceivedDrone {
+                id: j as u32,
+                _pad: 0,
+                position: self.bodies[j].p.into(),
+            };
         }
         f.n_drones = near.len() as u32;
 
@@ -166,7 +175,10 @@ impl Plant {
         surfaces.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         surfaces.truncate(MAX_PERCEIVED_OBSTACLES);
         for (slot, s) in f.obstacles.iter_mut().zip(&surfaces) {
-            *slot = PerceivedObstacle { point: s.2.into(), normal: s.3.into() };
+            *slot = PerceivedObstacle {
+                point: s.2.into(),
+                normal: s.3.into(),
+            };
         }
         f.n_obstacles = surfaces.len() as u32;
         f
@@ -176,12 +188,19 @@ impl Plant {
     /// drones, whose motors are off), integrate one period and advance the tick.
     pub fn step(&mut self, commands: &[Command]) {
         let t = self.time();
-        for i in 0..self.bodies.len() {
+        for (i, c) in commands.iter().enumerate().take(self.bodies.len()) {
             let act = if self.alive[i] {
-                let c = &commands[i];
-                Actuation { thrust: c.thrust, moments: v3(c.moments), accel: v3(c.accel) }
+                Actuation {
+                    thrust: c.thrust,
+                    moments: v3(c.moments),
+                    accel: v3(c.accel),
+                }
             } else {
-                Actuation { thrust: 0.0, moments: Vec3::zeros(), accel: Vec3::zeros() }
+                Actuation {
+                    thrust: 0.0,
+                    moments: Vec3::zeros(),
+                    accel: Vec3::zeros(),
+                }
             };
             let wind = self.wind_mean + self.gusts[i];
             self.quad.step(

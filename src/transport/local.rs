@@ -37,10 +37,12 @@ impl DroneLink for ChannelDroneLink {
             // A neighbour whose thread has ended simply stops listening.
             let _ = n.send(*share);
         }
-        self.commands.send(*command).map_err(|_| TransportError::PeerGone {
-            what: "plant".into(),
-            detail: "command channel closed".into(),
-        })
+        self.commands
+            .send(*command)
+            .map_err(|_| TransportError::PeerGone {
+                what: "plant".into(),
+                detail: "command channel closed".into(),
+            })
     }
 }
 
@@ -70,7 +72,11 @@ impl ThreadedSwarm {
             let mut link = ChannelDroneLink {
                 frames: frame_rx,
                 shares: inboxes[i].1.clone(),
-                neighbours: node.neighbour_ids().iter().map(|&j| inboxes[j].0.clone()).collect(),
+                neighbours: node
+                    .neighbour_ids()
+                    .iter()
+                    .map(|&j| inboxes[j].0.clone())
+                    .collect(),
                 commands: command_tx.clone(),
             };
             let handle = std::thread::Builder::new()
@@ -78,7 +84,13 @@ impl ThreadedSwarm {
                 .spawn(move || drone_loop(&mut node, &mut link))?;
             handles.push(Some(handle));
         }
-        Ok(Self { frames, commands, handles, answer_timeout, received: vec![false; n] })
+        Ok(Self {
+            frames,
+            commands,
+            handles,
+            answer_timeout,
+            received: vec![false; n],
+        })
     }
 }
 
@@ -113,7 +125,9 @@ impl PlantLink for ThreadedSwarm {
                 Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => break,
             }
         }
-        Ok((0..alive.len()).filter(|&i| alive[i] && !self.received[i]).collect())
+        Ok((0..alive.len())
+            .filter(|&i| alive[i] && !self.received[i])
+            .collect())
     }
 
     fn finish(&mut self, tick: u64, alive: &[bool]) -> Result<(), TransportError> {
@@ -123,7 +137,9 @@ impl PlantLink for ThreadedSwarm {
             }
         }
         for (i, h) in self.handles.iter_mut().enumerate() {
-            if alive[i] && let Some(h) = h.take() {
+            if alive[i]
+                && let Some(h) = h.take()
+            {
                 match h.join() {
                     Ok(Ok(_)) => {}
                     Ok(Err(e)) => return Err(e),

@@ -18,7 +18,11 @@ impl SequentialLink {
     /// A link over `nodes` (index = drone id).
     pub fn new(nodes: Vec<DroneNode>) -> Self {
         let n = nodes.len();
-        Self { nodes, outbox: Vec::new(), commands: vec![None; n] }
+        Self {
+            nodes,
+            outbox: Vec::new(),
+            commands: vec![None; n],
+        }
     }
 }
 
@@ -27,7 +31,11 @@ impl PlantLink for SequentialLink {
         // Deliver last tick's shares to the neighbours of their senders only.
         for node in &mut self.nodes {
             for s in &self.outbox {
-                if node.neighbour_ids().binary_search(&(s.drone as usize)).is_ok() {
+                if node
+                    .neighbour_ids()
+                    .binary_search(&(s.drone as usize))
+                    .is_ok()
+                {
                     node.receive(*s);
                 }
             }

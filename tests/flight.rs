@@ -1,0 +1,131 @@
+//! Contract: the paper scenario flown with the `proposed` strategy keeps every
+//! distance above R_s and returns the followers to their slots; a flight is a pure
+//! function of its scenario and seed (run A == run B, sequential == threads, bit for
+//! bit), and another seed gives another flight.
+
+use std::path::{Path, PathBuf};
+
+use swarmshow::analysis::Summary;
+use swarmshow::config::Scenario;
+use swarmshow::log::{RunLog, first_difference};
+use swarmshow::run::run_in_process;
+use swarmshow::transport::Layout;
+
+fn paper() -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper.toml");
+    Scenario::load(&path).expect("config/paper.toml is valid")
+}
+
+/// A fresh directory for one test's run, removed when dropped.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(name: &str) -> Self {
+        let p = std::env::temp_dir().join(format!("swarmshow-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        Self(p)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn fly(s: &Scenario, layout: Layout, dir: &TempDir) -> Summary {
+    run_in_process(s, None, layout, &dir.0, false).expect("flight completes")
+}
+
+#[test]
+fn paper_scenario_is_safe_and_returns_to_formation() {
+    let dir = TempDir::new("paper-safe");
+    let s = paper();
+    let summary = fly(&s, Layout::Sequential, &dir);
+    assert_eq!(summary.drones, 3);
+    assert_eq!(summary.rs_violations, 0, "{summary}");
+    assert!(summary.min_separation_m > s.apf.r_s, "{summary}");
+    let clearance = summary
+        .min_obstacle_clearance_m
+        .expect("the paper field has obstacles");
+    assert!(clearance > s.apf.r_s, "{summary}");
+    // The repulsive field must have acted: some follower came well inside R_d.
+    assert!(
+        clearance < 0.5 * s.apf.r_d,
+        "no follower came near an obstacle: {summary}"
+    );
+    // Bounds measured on this scenario (RMS 0.56 m with the avoidance manoeuvres,
+    // final 0.12 m) with a margin; they catch a controller that diverges or never
+    // returns to its slot.
+    assert!(summary.rms_formation_error_m < 0.8, "{summary}");
+    assert!(summary.final_formation_error_m < 0.3, "{summary}");
+    // Files of the run directory are all there and whole.
+    for f in ["scenario.toml", "plan.bin", "log.bin", "summary.json"] {
+        assert!(dir.0.join(f).is_file(), "{f} missing");
+    }
+    let log = RunLog::read(&dir.0.join("log.bin")).expect("log reads back");
+    assert_eq!(log.ticks, summary.ticks);
+    assert_eq!(format!("{:016x}", log.hash), summary.hash);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.0.join("summary.json")).unwrap())
+            .unwrap();
+    for key in [
+        "hash",
+        "ticks",
+        "drones",
+        "min_separation_m",
+        "min_obstacle_clearance_m",
+        "rs_violations",
+        "rms_formation_error_m",
+        "final_formation_error_m",
+    ] {
+        assert!(json.get(key).is_some(), "summary.json lacks {key}");
+    }
+}
+
+fn short(mut s: Scenario) -> Scenario {
+    s.simulation.duration_s = Some(6.0);
+    s.simulation.log_every = 1;
+    s
+}
+
+fn assert_same_flight(a: &TempDir, b: &TempDir) {
+    let la = RunLog::read(&a.0.join("log.bin")).expect("log a");
+    let lb = RunLog::read(&b.0.join("log.bin")).expect("log b");
+    if let Some((tick, drone)) = first_difference(&la, &lb) {
+        panic!("runs differ first at tick {tick}, drone {drone}");
+    }
+    assert_eq!(la.hash, lb.hash);
+}
+
+#[test]
+fn two_runs_give_the_same_hash() {
+    let s = short(paper());
+    let (a, b) = (TempDir::new("det-a"), TempDir::new("det-b"));
+    let ha = fly(&s, Layout::Sequential, &a).hash;
+    let hb = fly(&s, Layout::Sequential, &b).hash;
+    assert_same_flight(&a, &b);
+    assert_eq!(ha, hb);
+}
+
+#[test]
+fn threads_give_the_sequential_hash() {
+    let s = short(paper());
+    let (a, b) = (TempDir::new("lay-seq"), TempDir::new("lay-thr"));
+    let ha = fly(&s, Layout::Sequential, &a).hash;
+    let hb = fly(&s, Layout::Threads, &b).hash;
+    assert_same_flight(&a, &b);
+    assert_eq!(ha, hb);
+}
+
+#[test]
+fn another_seed_gives_another_hash() {
+    let s = short(paper());
+    let mut other = s.clone();
+    other.simulation.seed += 1;
+    let (a, b) = (TempDir::new("seed-a"), TempDir::new("seed-b"));
+    assert_ne!(
+        fly(&s, Layout::Sequential, &a).hash,
+        fly(&other, Layout::Sequential, &b).hash
+    );
+}
