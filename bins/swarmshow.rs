@@ -26,6 +26,23 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Plan the virtual leader's path (Q-learning or A*, then a B-spline) and report it.
+    Plan {
+        /// Scenario file (TOML) with a [planner] section or explicit [leader] waypoints.
+        config: PathBuf,
+        /// Write the plan (bincode, versioned) here.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Write the plan as JSON (degree, knots, control points, time map) here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Write samples t,x,y,z,vx,vy,vz,ax,ay,az at the scenario's dt here.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Override the scenario's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+    },
     /// Fly a scenario in this process and write its run directory.
     Run {
         /// Scenario file (TOML), e.g. config/paper.toml.
@@ -55,6 +72,40 @@ fn default_out(scenario: &Scenario) -> PathBuf {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Plan {
+            config,
+            output,
+            json,
+            csv,
+            seed,
+        } => {
+            let mut scenario = load(&config)?;
+            if let Some(s) = seed {
+                scenario.simulation.seed = s;
+            }
+            let started = std::time::Instant::now();
+            let plan = swarmshow::run::plan_scenario(&scenario, true)
+                .with_context(|| format!("planning {}", config.display()))?;
+            let elapsed = started.elapsed().as_secs_f64();
+            println!("scenario:             {}", scenario.name);
+            println!("planning time:        {elapsed:.3} s");
+            println!("{}", plan.report(&scenario.obstacles));
+            if let Some(p) = output {
+                plan.save(&p)
+                    .with_context(|| format!("writing {}", p.display()))?;
+                println!("plan written to       {}", p.display());
+            }
+            if let Some(p) = json {
+                plan.write_json(&p)
+                    .with_context(|| format!("writing {}", p.display()))?;
+                println!("JSON written to       {}", p.display());
+            }
+            if let Some(p) = csv {
+                plan.write_csv(&p, scenario.simulation.dt)
+                    .with_context(|| format!("writing {}", p.display()))?;
+                println!("CSV written to        {}", p.display());
+            }
+        }
         Command::Run {
             config,
             out,

@@ -20,12 +20,12 @@ use crate::planning::{LeaderConfig, PlannerConfig};
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("{path}: cannot read: {source}")]
+    #[error("{path}: cannot read: {reason}")]
     Io {
         /// The scenario file.
         path: String,
         /// The underlying error.
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// The file is not valid TOML for a scenario (syntax, unknown field, wrong type).
     #[error("{path}: {message}")]
@@ -65,6 +65,14 @@ impl Invalid {
         }
     }
 }
+
+impl std::fmt::Display for Invalid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.field, self.message)
+    }
+}
+
+impl std::error::Error for Invalid {}
 
 /// Result of a validation step.
 pub type Check = Result<(), Invalid>;
@@ -366,9 +374,9 @@ impl Scenario {
     /// Read, parse and validate a scenario file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        let text = std::fs::read_to_string(path).map_err(|reason| ConfigError::Io {
             path: shown.clone(),
-            source,
+            reason,
         })?;
         Self::from_toml(&text, &shown)
     }
@@ -391,6 +399,19 @@ impl Scenario {
     pub fn to_toml(&self) -> String {
         // Serialising plain data with finite floats cannot fail.
         toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// The same scenario with `n` generated drones
+    /// ([`crate::formation::grid_formation`]) in place of its own drones and graph.
+    /// The result is validated like a loaded file.
+    pub fn with_generated_swarm(&self, n: usize) -> Result<Self, Invalid> {
+        let mut s = self.clone();
+        let (drones, graph) =
+            crate::formation::grid_formation(n, crate::formation::GENERATED_SPACING_M);
+        s.drones = drones;
+        s.graph = graph;
+        s.validate()?;
+        Ok(s)
     }
 
     /// Number of drones N.

@@ -4,7 +4,7 @@
 //! The graph carries only the consensus terms of the translational law (DESIGN.md §3);
 //! perception, and so the repulsive field, does not depend on it.
 
-use crate::config::Edge;
+use crate::config::{DroneSpec, Edge, GraphConfig};
 
 /// An undirected weighted graph over drones 0..n with pinning gains.
 #[derive(Debug, Clone, PartialEq)]
@@ -112,6 +112,60 @@ impl Graph {
     }
 }
 
+/// Spacing of generated formations, m: beyond 2·R_s and close to R_d, so neighbours
+/// feel only a weak, mostly cancelling repulsion in the paper's configuration.
+pub const GENERATED_SPACING_M: f64 = 2.5;
+
+/// A generated formation of `n` drones for scenarios that do not list their drones:
+///
+/// - slots on a horizontal square grid of `cols = ⌈√n⌉` columns, `spacing` metres
+///   apart, centred on the leader; row 0 flies in front (+x), columns spread along y;
+/// - the communication graph is the grid's 4-neighbourhood (each drone talks to the
+///   drones directly beside, in front of and behind it), weights 1, so a drone has at
+///   most 4 neighbours and the graph is connected;
+/// - the front row is pinned (b_i = 1), every other drone learns the leader's path
+///   through its neighbours.
+///
+/// Returns the drones (in id order, starting in their slots) and the graph.
+pub fn grid_formation(n: usize, spacing: f64) -> (Vec<DroneSpec>, GraphConfig) {
+    let cols = (n as f64).sqrt().ceil().max(1.0) as usize;
+    let rows = n.div_ceil(cols);
+    let centre_r = (rows as f64 - 1.0) / 2.0;
+    let centre_c = (cols as f64 - 1.0) / 2.0;
+    let mut drones = Vec::with_capacity(n);
+    let mut edges = Vec::new();
+    let mut pinning = Vec::with_capacity(n);
+    for i in 0..n {
+        let (r, c) = (i / cols, i % cols);
+        // The slot is P_0 − Δ, so Δ is minus the slot's position relative to the leader.
+        let slot = [
+            (centre_r - r as f64) * spacing,
+            (c as f64 - centre_c) * spacing,
+            0.0,
+        ];
+        drones.push(DroneSpec {
+            offset: [-slot[0], -slot[1], -slot[2]],
+            start: None,
+        });
+        if c + 1 < cols && i + 1 < n {
+            edges.push(Edge {
+                a: i,
+                b: i + 1,
+                weight: 1.0,
+            });
+        }
+        if i + cols < n {
+            edges.push(Edge {
+                a: i,
+                b: i + cols,
+                weight: 1.0,
+            });
+        }
+        pinning.push(if r == 0 { 1.0 } else { 0.0 });
+    }
+    (drones, GraphConfig { edges, pinning })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,5 +208,32 @@ mod tests {
         // (2 − 2cos(π/7) for the path Laplacian with a pinned end).
         let expected = 2.0 - 2.0 * (std::f64::consts::PI / 7.0).cos();
         assert!((g.pinned_connectivity(&[true; 3]) - expected).abs() < 1e-9);
+    }
+
+    #[test]
+    fn generated_grid_is_connected_pinned_and_spaced() {
+        for n in [1, 2, 3, 4, 7, 16, 64, 256] {
+            let (drones, g) = grid_formation(n, GENERATED_SPACING_M);
+            assert_eq!(drones.len(), n);
+            let graph = Graph::new(n, &g.edges, &g.pinning);
+            assert_eq!(
+                graph.unpinned_component_member(&vec![true; n]),
+                None,
+                "n = {n}"
+            );
+            assert!((0..n).all(|i| graph.neighbours(i).len() <= 4));
+            for i in 0..n {
+                for j in 0..i {
+                    let d: f64 = (0..3)
+                        .map(|k| (drones[i].offset[k] - drones[j].offset[k]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    assert!(
+                        d >= GENERATED_SPACING_M - 1e-12,
+                        "n = {n}: {i}, {j} {d} m apart"
+                    );
+                }
+            }
+        }
     }
 }

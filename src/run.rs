@@ -25,21 +25,21 @@ use crate::transport::{Layout, PlantLink, TransportError};
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// The leader's path could not be planned.
-    #[error("planning failed: {0}")]
+    #[error(transparent)]
     Plan(#[from] PlanError),
     /// The log could not be written.
-    #[error("log: {0}")]
+    #[error(transparent)]
     Log(#[from] LogError),
     /// The lockstep exchange failed.
-    #[error("transport: {0}")]
+    #[error(transparent)]
     Transport(#[from] TransportError),
     /// A file of the run directory could not be written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {reason}")]
     Io {
         /// The file or directory.
         path: String,
         /// The underlying error.
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// The layout cannot be flown by this function.
     #[error("{0}")]
@@ -84,9 +84,9 @@ impl RunDir {
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
-    move |source| RunError::Io {
+    move |reason| RunError::Io {
         path: path.display().to_string(),
-        source,
+        reason,
     }
 }
 

@@ -27,12 +27,12 @@ pub const LOG_FORMAT_VERSION: u32 = 1;
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
     /// File system error.
-    #[error("{path}: {source}")]
+    #[error("{path}: {reason}")]
     Io {
         /// The file.
         path: String,
         /// The underlying error.
-        source: std::io::Error,
+        reason: std::io::Error,
     },
     /// Encoding failed.
     #[error("{path}: cannot encode: {message}")]
@@ -138,9 +138,9 @@ pub enum Record {
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> LogError + '_ {
-    move |source| LogError::Io {
+    move |reason| LogError::Io {
         path: path.display().to_string(),
-        source,
+        reason,
     }
 }
 
