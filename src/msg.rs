@@ -150,10 +150,18 @@ pub struct Telemetry {
     pub f_apf: [f64; 3],
     /// Desired attitude Θ^d after the command filter, rad.
     pub theta_d: [f64; 3],
+    /// Backstepping virtual rate Ω^r = Θ̇^d − K1^Θ Θ̃, rad/s.
+    pub omega_r: [f64; 3],
     /// ESO disturbance estimate D̂, rad/s² (zero without the ESO).
     pub d_hat: [f64; 3],
+    /// ESO attitude estimate Θ̂, rad (zero without the ESO).
+    pub theta_hat: [f64; 3],
+    /// ESO rate estimate Ω̂, rad/s (zero without the ESO).
+    pub omega_hat: [f64; 3],
     /// Position tracking error P̃ as the drone measured it, m.
     pub p_err: [f64; 3],
+    /// Velocity tracking error Ṽ as the drone measured it, m/s.
+    pub v_err: [f64; 3],
     /// Number of neighbour shares used in the consensus term.
     pub neighbours_used: u32,
     /// Number of repulsion terms evaluated inside R_s (capped force).

@@ -167,6 +167,7 @@ impl DroneNode {
             u_p: u.into(),
             f_apf: f_apf.into(),
             p_err: p_err.into(),
+            v_err: v_err.into(),
             neighbours_used: self.neighbour_errors.len() as u32,
             apf_capped: capped,
             ..Telemetry::default()
@@ -184,6 +185,11 @@ impl DroneNode {
                     .filter
                     .step(Vec3::new(ta.phi, ta.theta, self.yaw), self.dt);
                 let d_hat = self.eso.as_ref().map_or_else(Vec3::zeros, |e| e.estimate());
+                if let Some(e) = &self.eso {
+                    telemetry.theta_hat = e.theta_hat.into();
+                    telemetry.omega_hat = e.omega_hat.into();
+                }
+                let omega_r = cmd.rate - self.attitude.k1.component_mul(&(state.theta - cmd.value));
                 let raw = self.attitude.control(state.theta, state.omega, &cmd, d_hat);
                 // The observer must see the moment the plant will really apply.
                 let moments = raw.zip_map(&self.moment_max, |m, lim| m.clamp(-lim, lim));
@@ -194,6 +200,7 @@ impl DroneNode {
                 command.moments = moments.into();
                 telemetry.theta_d = cmd.value.into();
                 telemetry.d_hat = d_hat.into();
+                telemetry.omega_r = omega_r.into();
             }
         }
         command.telemetry = telemetry;
