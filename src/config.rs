@@ -119,6 +119,9 @@ pub struct Scenario {
     /// Wind: mean plus Ornstein–Uhlenbeck gusts, a translational acceleration.
     #[serde(default)]
     pub wind: WindConfig,
+    /// Scheduled faults: lost and delayed links, crashed and frozen drones, noise, gusts.
+    #[serde(default)]
+    pub faults: Vec<crate::faults::Fault>,
 }
 
 /// Time stepping, seed and logging.
@@ -141,6 +144,24 @@ pub struct SimulationConfig {
     pub comm_delay_ticks: u32,
     /// Transient excluded from the settled formation-error metrics, s (5.0).
     pub settle_s: f64,
+    /// What the body of a lost drone does (`fall`).
+    pub on_drone_loss: OnDroneLoss,
+    /// How long the plant waits for a drone's command before declaring it lost, ms
+    /// (2000). Only the threads and processes layouts wait; a crashed process is
+    /// noticed sooner, when its iceoryx2 node is dead.
+    pub answer_timeout_ms: u64,
+}
+
+/// What happens to the body of a drone the plant has declared lost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnDroneLoss {
+    /// Motors off: it falls to the ground and stays there, still an obstacle.
+    Fall,
+    /// Its autopilot's failsafe holds it where it was: a hovering obstacle.
+    Hover,
+    /// It leaves the world: no longer perceived or counted.
+    Remove,
 }
 
 impl Default for SimulationConfig {
@@ -154,6 +175,8 @@ impl Default for SimulationConfig {
             log_every: 10,
             comm_delay_ticks: 1,
             settle_s: 5.0,
+            on_drone_loss: OnDroneLoss::Fall,
+            answer_timeout_ms: 2000,
         }
     }
 }
@@ -465,6 +488,16 @@ impl Scenario {
         self.validate_world()?;
         self.validate_swarm()?;
         self.validate_disturbances()?;
+        let ticks = self
+            .simulation
+            .duration_s
+            .map(|d| (d / self.simulation.dt).ceil() as u64);
+        crate::faults::validate(
+            &self.faults,
+            &self.graph(),
+            ticks,
+            self.simulation.comm_delay_ticks,
+        )?;
         crate::planning::validate_leader(&self.leader, self.planner.is_some())
             .map_err(|e| Invalid::new("leader", e.to_string()))?;
         if let Some(p) = &self.planner {
@@ -494,7 +527,13 @@ impl Scenario {
             1,
             MAX_DELAY_TICKS as u64 / 2,
         )?;
-        range("simulation.settle_s", s.settle_s, 0.0, 86_400.0)
+        range("simulation.settle_s", s.settle_s, 0.0, 86_400.0)?;
+        int_range(
+            "simulation.answer_timeout_ms",
+            s.answer_timeout_ms,
+            10,
+            600_000,
+        )
     }
 
     fn validate_drone(&self) -> Check {

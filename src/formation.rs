@@ -84,6 +84,17 @@ impl Graph {
         (0..n).find(|&i| alive[i] && !reached[i])
     }
 
+    /// Every live drone with no path through live drones to a live pinned drone.
+    pub fn unpinned(&self, alive: &[bool]) -> Vec<usize> {
+        let mut out = Vec::new();
+        let mut alive = alive.to_vec();
+        while let Some(i) = self.unpinned_component_member(&alive) {
+            out.push(i);
+            alive[i] = false; // already counted; look for the next one
+        }
+        out
+    }
+
     /// Smallest eigenvalue of L + B over the live drones (the algebraic connectivity
     /// with pinning): positive exactly when every live drone has a path to a pinned one.
     /// Returns 0 when no drone is alive.

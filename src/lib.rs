@@ -25,6 +25,7 @@ pub mod analysis;
 pub mod config;
 pub mod control;
 pub mod dynamics;
+pub mod faults;
 pub mod formation;
 pub mod launch;
 pub mod log;

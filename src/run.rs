@@ -11,6 +11,7 @@ use std::time::Duration;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::Vec3;
+use crate::analysis::summary::Connectivity;
 use crate::analysis::{FlightMetrics, Summary};
 use crate::config::{Scenario, v3};
 use crate::log::{Event, EventKind, LogError, LogFrame, LogHeader, Record, Recorder, StateHash};
@@ -41,6 +42,9 @@ pub enum RunError {
         /// The underlying error.
         reason: std::io::Error,
     },
+    /// The scenario does not fit the flight (e.g. a fault after the last tick).
+    #[error("{0}")]
+    Invalid(String),
     /// The layout cannot be flown by this function.
     #[error("{0}")]
     Unsupported(String),
@@ -162,6 +166,13 @@ impl Flight {
     ) -> Result<Self, RunError> {
         let ticks = tick_count(scenario, &plan);
         let sim = &scenario.simulation;
+        crate::faults::validate(
+            &scenario.faults,
+            &scenario.graph(),
+            Some(ticks),
+            sim.comm_delay_ticks,
+        )
+        .map_err(|e| RunError::Invalid(e.to_string()))?;
         let header = LogHeader {
             scenario_toml: scenario.to_toml(),
             seed: sim.seed,
@@ -197,6 +208,20 @@ impl Flight {
         self.ticks
     }
 
+    fn connectivity_point(&self, graph: &crate::formation::Graph, tick: u64) -> Connectivity {
+        let alive = self.plant.alive();
+        Connectivity {
+            tick,
+            live: live_count(alive),
+            lambda_min: graph.pinned_connectivity(alive),
+            unpinned: graph
+                .unpinned(alive)
+                .into_iter()
+                .map(|i| i as u32)
+                .collect(),
+        }
+    }
+
     fn event(&mut self, e: Event) -> Result<(), RunError> {
         self.recorder.write(&Record::Event(e.clone()))?;
         self.events.push(e);
@@ -219,7 +244,29 @@ impl Flight {
         let mut positions = vec![Vec3::zeros(); n];
         let mut desired = vec![Vec3::zeros(); n];
         let mut lost_ever = Vec::new();
+        let graph = self.scenario.graph();
+        let mut connectivity = vec![self.connectivity_point(&graph, 0)];
+        let mut fault_starts: Vec<(u64, usize)> = self
+            .scenario
+            .faults
+            .iter()
+            .enumerate()
+            .map(|(n, f)| (f.start_tick(), n))
+            .collect();
+        fault_starts.sort();
+        let mut next_fault = 0;
         for k in 0..self.ticks {
+            while next_fault < fault_starts.len() && fault_starts[next_fault].0 <= k {
+                let f = self.scenario.faults[fault_starts[next_fault].1].clone();
+                self.event(Event {
+                    tick: k,
+                    kind: EventKind::Fault,
+                    drone: f.drone().map(|d| d as u32),
+                    other: None,
+                    detail: f.describe(),
+                })?;
+                next_fault += 1;
+            }
             frames.clear();
             frames.extend(
                 (0..n)
@@ -238,6 +285,23 @@ impl Flight {
                     other: None,
                     detail: format!("drone {i} did not answer tick {k}"),
                 })?;
+            }
+            if connectivity
+                .last()
+                .is_some_and(|c| c.live != live_count(self.plant.alive()))
+            {
+                let point = self.connectivity_point(&graph, k);
+                self.event(Event {
+                    tick: k,
+                    kind: EventKind::GraphChange,
+                    drone: None,
+                    other: None,
+                    detail: format!(
+                        "{} live drones, λ_min(L+B) = {:.4}, cut off from pinning: {:?}",
+                        point.live, point.lambda_min, point.unpinned
+                    ),
+                })?;
+                connectivity.push(point);
             }
             for (i, c) in commands.iter_mut().enumerate() {
                 if !self.plant.alive()[i] {
@@ -261,6 +325,7 @@ impl Flight {
                 k,
                 &positions,
                 self.plant.alive(),
+                self.plant.present(),
                 &desired,
                 self.plant.obstacles(),
             );
@@ -308,6 +373,7 @@ impl Flight {
             final_formation_error_m: m.final_error,
             settle_s: self.scenario.simulation.settle_s,
             lost_drones: lost_ever,
+            connectivity,
             events: self.events,
         };
         write_atomic(&dir.summary(), summary.to_json().as_bytes())?;
@@ -315,8 +381,13 @@ impl Flight {
     }
 }
 
-/// Default bound on how long the plant waits for one drone's command.
-pub const DEFAULT_ANSWER_TIMEOUT: Duration = Duration::from_secs(10);
+/// Default bound on how long the plant waits for one drone's command (the scenario's
+/// `simulation.answer_timeout_ms` overrides it).
+pub const DEFAULT_ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
+
+fn live_count(alive: &[bool]) -> u32 {
+    alive.iter().filter(|a| **a).count() as u32
+}
 
 /// Fly `scenario` in one process (`sequential` or `threads`), writing the run
 /// directory `out`. The plan is made first unless given.
@@ -351,8 +422,9 @@ pub fn run_in_process(
             flight.fly(&mut link, &dir, &mut report)?
         }
         Layout::Threads => {
-            let mut link = ThreadedSwarm::spawn(nodes, DEFAULT_ANSWER_TIMEOUT)
-                .map_err(io_err(Path::new("drone threads")))?;
+            let timeout = Duration::from_millis(scenario.simulation.answer_timeout_ms);
+            let mut link =
+                ThreadedSwarm::spawn(nodes, timeout).map_err(io_err(Path::new("drone threads")))?;
             flight.fly(&mut link, &dir, &mut report)?
         }
         Layout::Processes => {

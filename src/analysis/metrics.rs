@@ -70,11 +70,16 @@ impl FlightMetrics {
     }
 
     /// Fold in one tick of true positions; returns the proximity events that began.
+    ///
+    /// A pair of drones counts while both bodies are in the world (`present`) and at
+    /// least one is alive (a live drone must not fly into a fallen or hovering one);
+    /// obstacle clearance and formation error count live drones only.
     pub fn update(
         &mut self,
         tick: u64,
         positions: &[Vec3],
         alive: &[bool],
+        present: &[bool],
         desired: &[Vec3],
         obstacles: &[Cylinder],
     ) -> Vec<Event> {
@@ -82,6 +87,10 @@ impl FlightMetrics {
         let mut any_inside = false;
         for i in 0..self.n {
             for j in 0..i {
+                if !(present[i] && present[j] && (alive[i] || alive[j])) {
+                    self.pair_inside[i * self.n + j] = false;
+                    continue;
+                }
                 let d = (positions[i] - positions[j]).norm();
                 if d < self.min_separation {
                     self.min_separation = d;
@@ -103,6 +112,10 @@ impl FlightMetrics {
                 *was = inside;
             }
             for (k, o) in obstacles.iter().enumerate() {
+                if !alive[i] {
+                    self.obstacle_inside[i * obstacles.len() + k] = false;
+                    continue;
+                }
                 let d = o.signed_distance(positions[i]);
                 if d < self.min_clearance {
                     self.min_clearance = d;
@@ -171,7 +184,7 @@ mod tests {
         // Two drones approach to 0.4 m (inside R_s), leave, and come back: two entries.
         for (t, gap) in [1.0, 0.6, 0.4, 0.45, 0.8, 0.3, 1.0].iter().enumerate() {
             let p = [Vec3::zeros(), Vec3::new(*gap, 0.0, 0.0)];
-            m.update(t as u64, &p, &[true, true], &desired, &[]);
+            m.update(t as u64, &p, &[true, true], &[true, true], &desired, &[]);
         }
         assert_eq!(m.rs_violations, 2);
         assert_eq!(m.violation_ticks, 3);
@@ -188,7 +201,7 @@ mod tests {
             // and 100 m off, which must not count.
             let e0 = if t < 2 { 3.0 } else { 1.0 };
             let p = [Vec3::new(e0, 0.0, 0.0), Vec3::new(105.0, 0.0, 0.0)];
-            m.update(t, &p, &[true, false], &desired, &[]);
+            m.update(t, &p, &[true, false], &[true, true], &desired, &[]);
         }
         assert!((m.rms_settled() - 1.0).abs() < 1e-12);
         assert!((m.rms_whole() - 5.0f64.sqrt()).abs() < 1e-12);
@@ -208,12 +221,14 @@ mod tests {
             0,
             &[Vec3::new(2.5, 0.0, 5.0)],
             &[true],
+            &[true],
             &[Vec3::zeros()],
             &[o],
         );
         m.update(
             1,
             &[Vec3::new(0.0, 1.2, 5.0)],
+            &[true],
             &[true],
             &[Vec3::zeros()],
             &[o],

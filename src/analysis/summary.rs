@@ -49,8 +49,25 @@ pub struct Summary {
     pub settle_s: f64,
     /// Drones lost during the run.
     pub lost_drones: Vec<u32>,
+    /// The live graph over time: one point at the start and one at every loss.
+    pub connectivity: Vec<Connectivity>,
     /// Every event of the run, in tick order.
     pub events: Vec<Event>,
+}
+
+/// The communication graph of the live drones at one moment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Connectivity {
+    /// From this tick on.
+    pub tick: u64,
+    /// Live drones.
+    pub live: u32,
+    /// Smallest eigenvalue of L + B over the live drones: positive exactly when every
+    /// live drone has a path to a pinned drone.
+    pub lambda_min: f64,
+    /// Live drones with no path to a live pinned drone (they can no longer learn the
+    /// leader's path and keep only the relative formation with their neighbours).
+    pub unpinned: Vec<u32>,
 }
 
 impl Summary {
@@ -101,6 +118,15 @@ impl fmt::Display for Summary {
         )?;
         if !self.lost_drones.is_empty() {
             writeln!(f, "lost drones       {:?}", self.lost_drones)?;
+        }
+        if let (Some(first), Some(last)) = (self.connectivity.first(), self.connectivity.last())
+            && self.connectivity.len() > 1
+        {
+            writeln!(
+                f,
+                "graph             λ_min(L+B) {:.4} -> {:.4}, cut off from pinning: {:?}",
+                first.lambda_min, last.lambda_min, last.unpinned
+            )?;
         }
         write!(f, "events            {}", self.events.len())
     }

@@ -66,6 +66,8 @@ pub enum EventKind {
     Fault,
     /// A drone's perception had more drones within R_d than a frame carries.
     PerceptionTruncated,
+    /// The live communication graph changed (a drone was lost).
+    GraphChange,
 }
 
 /// One event of a run.

@@ -1,23 +1,18 @@
 //! The shares a drone has received from its graph neighbours, selected by tick stamp.
 //!
-//! A drone at tick k uses its neighbours' shares of tick w = k − delay (DESIGN.md §2).
-//! Shares may arrive early (a faster neighbour has already published tick k), so the
-//! board never uses "the latest" share: it folds every share stamped ≤ w into the held
-//! value and leaves later ones pending. The lockstep protocol guarantees that every
-//! share stamped ≤ k − 1 has been published before frame k arrives, so the selection
-//! is the same in every layout. A missing share follows the `stale_neighbour` policy.
+//! A drone at tick k uses each neighbour's share of tick w = k − delay, where the delay
+//! is the base communication delay plus any scheduled extra delay on that link
+//! (DESIGN.md §2, §7). Shares may arrive early (a faster neighbour has already
+//! published tick k), so the board never uses "the latest arrival": it keeps a short
+//! history per neighbour and picks the newest share stamped ≤ w. The lockstep protocol
+//! guarantees that every share stamped ≤ k − 1 has been published before frame k
+//! arrives, so the selection is the same in every layout. A missing share follows the
+//! `stale_neighbour` policy.
+
+use std::collections::VecDeque;
 
 use crate::config::StalePolicy;
-use crate::msg::Share;
-
-/// Shares of one neighbour.
-#[derive(Debug, Clone, Default)]
-struct Slot {
-    /// Newest share stamped ≤ the last wanted tick.
-    held: Option<Share>,
-    /// Shares stamped after the last wanted tick, in arrival order.
-    pending: Vec<Share>,
-}
+use crate::msg::{MAX_DELAY_TICKS, Share};
 
 /// What the board has for one neighbour at one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,11 +25,13 @@ pub enum Selected {
     Missing,
 }
 
-/// Per-neighbour share buffers of one drone, in the order of its neighbour list.
+/// Per-neighbour share histories of one drone, in the order of its neighbour list.
 #[derive(Debug, Clone)]
 pub struct ShareBoard {
     ids: Vec<usize>,
-    slots: Vec<Slot>,
+    /// Shares of each neighbour sorted by tick: every share newer than
+    /// k − MAX_DELAY_TICKS, plus the newest older one (the `hold` fallback).
+    history: Vec<VecDeque<Share>>,
     policy: StalePolicy,
     max_age: u64,
 }
@@ -42,41 +39,52 @@ pub struct ShareBoard {
 impl ShareBoard {
     /// A board for neighbours `ids` (sorted by id).
     pub fn new(ids: Vec<usize>, policy: StalePolicy, max_age: u64) -> Self {
-        let slots = vec![Slot::default(); ids.len()];
+        let history = vec![VecDeque::with_capacity(MAX_DELAY_TICKS + 2); ids.len()];
         Self {
             ids,
-            slots,
+            history,
             policy,
             max_age,
         }
     }
 
+    /// Index of neighbour `id` in the neighbour list.
+    pub fn index(&self, id: usize) -> Option<usize> {
+        self.ids.binary_search(&id).ok()
+    }
+
     /// Accept a share; shares from drones that are not neighbours are ignored (a
-    /// transport delivers only neighbours' shares, this is defence in depth).
+    /// transport delivers only neighbours' shares: this is defence in depth).
     pub fn insert(&mut self, share: Share) {
-        if let Ok(n) = self.ids.binary_search(&(share.drone as usize)) {
-            self.slots[n].pending.push(share);
+        let Some(n) = self.index(share.drone as usize) else {
+            return;
+        };
+        let h = &mut self.history[n];
+        // Shares almost always arrive in tick order; keep the deque sorted anyway.
+        let at = h
+            .iter()
+            .rposition(|s| s.tick <= share.tick)
+            .map_or(0, |p| p + 1);
+        if at > 0 && h[at - 1].tick == share.tick {
+            h[at - 1] = share;
+        } else {
+            h.insert(at, share);
         }
     }
 
-    /// The share of neighbour index `n` to use for wanted tick `wanted`.
-    pub fn select(&mut self, n: usize, wanted: u64) -> Selected {
-        let slot = &mut self.slots[n];
-        let mut k = 0;
-        while k < slot.pending.len() {
-            if slot.pending[k].tick <= wanted {
-                let s = slot.pending.swap_remove(k);
-                if slot.held.is_none_or(|h| h.tick < s.tick) {
-                    slot.held = Some(s);
-                }
-            } else {
-                k += 1;
-            }
+    /// The share of neighbour index `n` to use for wanted tick `wanted`, at current
+    /// tick `now` (≥ wanted; `now − wanted` never exceeds [`MAX_DELAY_TICKS`]).
+    pub fn select(&mut self, n: usize, wanted: u64, now: u64) -> Selected {
+        let h = &mut self.history[n];
+        // Forget what no future tick can want, but keep the newest old share.
+        let horizon = now.saturating_sub(MAX_DELAY_TICKS as u64);
+        while h.len() >= 2 && h[1].tick <= horizon {
+            h.pop_front();
         }
-        match slot.held {
-            Some(s) if s.tick == wanted => Selected::Fresh(s),
+        match h.iter().rev().find(|s| s.tick <= wanted) {
+            Some(s) if s.tick == wanted => Selected::Fresh(*s),
             Some(s) if self.policy == StalePolicy::Hold && wanted - s.tick <= self.max_age => {
-                Selected::Held(s, wanted - s.tick)
+                Selected::Held(*s, wanted - s.tick)
             }
             _ => Selected::Missing,
         }
@@ -106,31 +114,55 @@ mod tests {
         // Neighbour 1 is fast: its tick-6 share arrives before tick 5 is wanted.
         b.insert(share(1, 6));
         b.insert(share(1, 5));
-        assert_eq!(b.select(0, 5), Selected::Fresh(share(1, 5)));
-        assert_eq!(b.select(0, 6), Selected::Fresh(share(1, 6)));
-        assert_eq!(b.select(1, 5), Selected::Missing);
+        assert_eq!(b.select(0, 5, 6), Selected::Fresh(share(1, 5)));
+        assert_eq!(b.select(0, 6, 7), Selected::Fresh(share(1, 6)));
+        assert_eq!(b.select(1, 5, 6), Selected::Missing);
     }
 
     #[test]
     fn hold_keeps_the_last_share_up_to_max_age() {
         let mut b = ShareBoard::new(vec![2], StalePolicy::Hold, 3);
         b.insert(share(2, 10));
-        assert_eq!(b.select(0, 10), Selected::Fresh(share(2, 10)));
-        assert_eq!(b.select(0, 13), Selected::Held(share(2, 10), 3));
-        assert_eq!(b.select(0, 14), Selected::Missing);
+        assert_eq!(b.select(0, 10, 11), Selected::Fresh(share(2, 10)));
+        assert_eq!(b.select(0, 13, 14), Selected::Held(share(2, 10), 3));
+        assert_eq!(b.select(0, 14, 15), Selected::Missing);
+    }
+
+    #[test]
+    fn hold_survives_pruning_of_old_history() {
+        let mut b = ShareBoard::new(vec![2], StalePolicy::Hold, 1000);
+        for t in 0..100 {
+            b.insert(share(2, t));
+        }
+        let now = 100 + 2 * MAX_DELAY_TICKS as u64;
+        assert_eq!(
+            b.select(0, now - 1, now),
+            Selected::Held(share(2, 99), now - 100)
+        );
+    }
+
+    #[test]
+    fn a_delay_that_starts_reaches_back_in_history() {
+        let mut b = ShareBoard::new(vec![2], StalePolicy::Drop, 0);
+        for t in 0..=20 {
+            b.insert(share(2, t));
+            assert_eq!(b.select(0, t, t + 1), Selected::Fresh(share(2, t)));
+        }
+        // An extra delay of 5 ticks begins: tick 16 is wanted again, and still there.
+        assert_eq!(b.select(0, 16, 22), Selected::Fresh(share(2, 16)));
     }
 
     #[test]
     fn drop_policy_drops_at_once() {
         let mut b = ShareBoard::new(vec![2], StalePolicy::Drop, 3);
         b.insert(share(2, 10));
-        assert_eq!(b.select(0, 11), Selected::Missing);
+        assert_eq!(b.select(0, 11, 12), Selected::Missing);
     }
 
     #[test]
     fn strangers_are_ignored() {
         let mut b = ShareBoard::new(vec![2], StalePolicy::Hold, 3);
         b.insert(share(7, 1));
-        assert_eq!(b.select(0, 1), Selected::Missing);
+        assert_eq!(b.select(0, 1, 2), Selected::Missing);
     }
 }

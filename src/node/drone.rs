@@ -17,6 +17,7 @@ use crate::control::eso::ExtendedStateObserver;
 use crate::control::strategy::Strategy;
 use crate::control::thrust::thrust_attitude;
 use crate::dynamics::quadrotor::{BodyState, Model};
+use crate::faults::{DroneFault, FaultSchedule};
 use crate::msg::{Command, SensorFrame, Share, Telemetry};
 use crate::node::board::{Selected, ShareBoard};
 use crate::planning::Plan;
@@ -46,6 +47,7 @@ pub struct DroneNode {
     attitude: BacksteppingAttitude,
     eso: Option<ExtendedStateObserver>,
     neighbour_errors: Vec<NeighbourError>,
+    faults: FaultSchedule,
 }
 
 impl DroneNode {
@@ -104,6 +106,7 @@ impl DroneNode {
             },
             eso,
             neighbour_errors: Vec::with_capacity(neighbours.len()),
+            faults: FaultSchedule::new(&scenario.faults, scenario.simulation.seed),
             plan,
         }
     }
@@ -119,8 +122,21 @@ impl DroneNode {
     }
 
     /// Accept a neighbour's share (any tick; selection happens in [`Self::step`]).
+    ///
+    /// Scheduled link faults are applied here, on the receiving side, as a pure
+    /// function of (seed, link, share tick), so every layout loses the same shares.
     pub fn receive(&mut self, share: Share) {
-        self.board.insert(share);
+        if !self
+            .faults
+            .share_lost(share.drone as usize, self.id, share.tick)
+        {
+            self.board.insert(share);
+        }
+    }
+
+    /// Whether this drone's schedule crashes or freezes it at `tick`.
+    pub fn own_fault(&self, tick: u64) -> Option<DroneFault> {
+        self.faults.drone_fault(self.id, tick)
     }
 
     /// Compute tick `frame.tick`: the share to publish and the command for the plant.
@@ -135,18 +151,20 @@ impl DroneNode {
         // Consensus over the neighbours that are alive and have a usable share of
         // tick k − delay, in drone-id order.
         self.neighbour_errors.clear();
-        if let Some(wanted) = k.checked_sub(self.delay) {
-            for n in 0..self.weights.len() {
-                if frame.neighbour_alive & (1 << n) == 0 {
-                    continue;
-                }
-                if let Selected::Fresh(s) | Selected::Held(s, _) = self.board.select(n, wanted) {
-                    self.neighbour_errors.push(NeighbourError {
-                        weight: self.weights[n],
-                        p_err: v3(s.p_err),
-                        v_err: v3(s.v_err),
-                    });
-                }
+        for n in 0..self.weights.len() {
+            if frame.neighbour_alive & (1 << n) == 0 {
+                continue;
+            }
+            let j = self.board.ids()[n];
+            let delay = self.delay + self.faults.extra_delay(j, self.id, k);
+            if let Some(wanted) = k.checked_sub(delay)
+                && let Selected::Fresh(s) | Selected::Held(s, _) = self.board.select(n, wanted, k)
+            {
+                self.neighbour_errors.push(NeighbourError {
+                    weight: self.weights[n],
+                    p_err: v3(s.p_err),
+                    v_err: v3(s.v_err),
+                });
             }
         }
         let mut u = self

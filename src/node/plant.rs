@@ -7,9 +7,10 @@
 //! applies them in drone-id order and integrates one period.
 
 use crate::Vec3;
-use crate::config::{Cylinder, Scenario, v3};
+use crate::config::{Cylinder, OnDroneLoss, Scenario, v3};
 use crate::dynamics::disturbance::{AttitudeDisturbance, OrnsteinUhlenbeck};
 use crate::dynamics::quadrotor::{Actuation, BodyState, Quadrotor, QuadrotorParams};
+use crate::faults::FaultSchedule;
 use crate::msg::{
     Command, MAX_PERCEIVED_DRONES, MAX_PERCEIVED_OBSTACLES, PerceivedDrone, PerceivedObstacle,
     SensorFrame,
@@ -32,6 +33,10 @@ pub struct Plant {
     wind_mean: Vec3,
     gust_model: OrnsteinUhlenbeck,
     disturbances: Vec<AttitudeDisturbance>,
+    faults: FaultSchedule,
+    on_loss: OnDroneLoss,
+    /// Bodies still in the world (false once a lost drone is `remove`d).
+    present: Vec<bool>,
     tick: u64,
 }
 
@@ -91,6 +96,9 @@ impl Plant {
                 tau: scenario.wind.gust_tau_s,
             },
             disturbances,
+            faults: FaultSchedule::new(&scenario.faults, seed),
+            on_loss: scenario.simulation.on_drone_loss,
+            present: vec![true; n],
             tick: 0,
         }
     }
@@ -125,9 +133,24 @@ impl Plant {
         &self.obstacles
     }
 
-    /// Declare drone `i` lost: it gets no more frames and its motors are off.
+    /// Bodies still in the world: a lost drone under `on_drone_loss = "remove"` is not.
+    pub fn present(&self) -> &[bool] {
+        &self.present
+    }
+
+    /// Declare drone `i` lost: it gets no more frames, and its body follows
+    /// `on_drone_loss` (motors off and falls; hovers in place; leaves the world).
     pub fn mark_lost(&mut self, i: usize) {
         self.alive[i] = false;
+        match self.on_loss {
+            OnDroneLoss::Fall => {}
+            OnDroneLoss::Hover => {
+                let b = &mut self.bodies[i];
+                b.v = Vec3::zeros();
+                b.omega = Vec3::zeros();
+            }
+            OnDroneLoss::Remove => self.present[i] = false,
+        }
     }
 
     /// The sensor frame of drone `i` at the current tick.
@@ -135,6 +158,12 @@ impl Plant {
         let mut f = SensorFrame::empty(self.tick, i as u32);
         let me = self.bodies[i].p;
         f.state = self.bodies[i].to_array();
+        if let Some(sigma) = self.faults.sensor_noise(i, self.tick) {
+            let mut r = KeyedRng::new(self.seed, Purpose::SensorNoise, i as u32, self.tick);
+            for (k, x) in f.state.iter_mut().enumerate() {
+                *x += sigma[k / 3] * r.normal();
+            }
+        }
         for (n, &j) in self.neighbours[i].iter().enumerate() {
             if self.alive[j] {
                 f.neighbour_alive |= 1 << n;
@@ -144,7 +173,7 @@ impl Plant {
         // Every other body within R_d is perceived, live or not: a fallen drone is
         // still a thing to avoid. Nearest first, ties by id.
         let mut near: Vec<(f64, usize)> = (0..self.bodies.len())
-            .filter(|&j| j != i)
+            .filter(|&j| j != i && self.present[j])
             .map(|j| ((self.bodies[j].p - me).norm(), j))
             .filter(|&(d, _)| d <= self.r_d)
             .collect();
@@ -189,6 +218,10 @@ impl Plant {
     pub fn step(&mut self, commands: &[Command]) {
         let t = self.time();
         for (i, c) in commands.iter().enumerate().take(self.bodies.len()) {
+            let frozen_body = !self.alive[i] && self.on_loss != OnDroneLoss::Fall;
+            if frozen_body {
+                continue; // hovering in place, or removed from the world
+            }
             let act = if self.alive[i] {
                 Actuation {
                     thrust: c.thrust,
@@ -202,7 +235,7 @@ impl Plant {
                     accel: Vec3::zeros(),
                 }
             };
-            let wind = self.wind_mean + self.gusts[i];
+            let wind = self.wind_mean + self.gusts[i] + v3(self.faults.gust(i, self.tick));
             self.quad.step(
                 &mut self.bodies[i],
                 &act,

@@ -8,7 +8,7 @@ use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, bounded, unbounded};
 
 use crate::msg::{Command, SensorFrame, Share};
 use crate::node::DroneNode;
-use crate::transport::{DroneLink, PlantLink, TransportError, drone_loop};
+use crate::transport::{DroneExit, DroneLink, PlantLink, TransportError, drone_loop};
 
 /// A drone's end of the channels.
 #[derive(Debug)]
@@ -51,7 +51,7 @@ impl DroneLink for ChannelDroneLink {
 pub struct ThreadedSwarm {
     frames: Vec<Sender<SensorFrame>>,
     commands: Receiver<Command>,
-    handles: Vec<Option<JoinHandle<Result<u64, TransportError>>>>,
+    handles: Vec<Option<JoinHandle<Result<DroneExit, TransportError>>>>,
     answer_timeout: Duration,
     received: Vec<bool>,
 }
@@ -111,8 +111,24 @@ impl PlantLink for ThreadedSwarm {
     ) -> Result<Vec<usize>, TransportError> {
         self.received.iter_mut().for_each(|r| *r = false);
         let mut missing = alive.iter().filter(|a| **a).count();
+        let deadline = std::time::Instant::now() + self.answer_timeout;
         while missing > 0 {
-            match self.commands.recv_timeout(self.answer_timeout) {
+            // Short slices so a crashed drone thread (it has returned) is noticed at
+            // once rather than after the whole answer timeout.
+            let slice = deadline.saturating_duration_since(std::time::Instant::now());
+            if slice.is_zero() {
+                break;
+            }
+            let all_ended = (0..alive.len())
+                .filter(|&i| alive[i] && !self.received[i])
+                .all(|i| self.handles[i].as_ref().is_none_or(|h| h.is_finished()));
+            if all_ended && self.commands.is_empty() {
+                break;
+            }
+            match self
+                .commands
+                .recv_timeout(slice.min(Duration::from_millis(5)))
+            {
                 Ok(c) if c.tick == tick && alive[c.drone as usize] => {
                     let i = c.drone as usize;
                     if !self.received[i] {
@@ -122,7 +138,8 @@ impl PlantLink for ThreadedSwarm {
                     }
                 }
                 Ok(_) => {} // a stale answer of a drone already declared lost
-                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => break,
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
             }
         }
         Ok((0..alive.len())

@@ -24,6 +24,7 @@ pub mod sequential;
 
 use serde::{Deserialize, Serialize};
 
+use crate::faults::DroneFault;
 use crate::msg::{Command, SensorFrame, Share};
 use crate::node::DroneNode;
 
@@ -109,14 +110,54 @@ pub trait DroneLink {
     fn publish(&mut self, share: &Share, command: &Command) -> Result<(), TransportError>;
 }
 
-/// Run one drone until the plant says stop; returns the number of ticks computed.
-pub fn drone_loop(node: &mut DroneNode, link: &mut impl DroneLink) -> Result<u64, TransportError> {
+/// How a drone's loop ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DroneExit {
+    /// The plant sent a stop frame after this many ticks.
+    Stopped {
+        /// Ticks computed.
+        ticks: u64,
+    },
+    /// A scheduled crash at this tick: the caller ends the drone abruptly (a process
+    /// aborts, a thread returns without a word).
+    Crashed {
+        /// Tick of the crash.
+        tick: u64,
+    },
+    /// A scheduled freeze from this tick: the drone took frames and never answered
+    /// again until the stop frame or the end of its link.
+    Frozen {
+        /// Tick of the freeze.
+        tick: u64,
+    },
+}
+
+/// Run one drone until the plant says stop or its fault schedule ends it.
+pub fn drone_loop(
+    node: &mut DroneNode,
+    link: &mut impl DroneLink,
+) -> Result<DroneExit, TransportError> {
     let mut inbox = Vec::with_capacity(4 * node.neighbour_ids().len());
     let mut ticks = 0;
     loop {
         let frame = link.recv_frame()?;
         if frame.is_stop() {
-            return Ok(ticks);
+            return Ok(DroneExit::Stopped { ticks });
+        }
+        match node.own_fault(frame.tick) {
+            Some(DroneFault::Crash) => return Ok(DroneExit::Crashed { tick: frame.tick }),
+            Some(DroneFault::Freeze) => {
+                // Alive but silent: keep taking frames so the link does not back up,
+                // answer nothing, leave when told or when the plant is gone.
+                let tick = frame.tick;
+                loop {
+                    match link.recv_frame() {
+                        Ok(f) if !f.is_stop() => {}
+                        _ => return Ok(DroneExit::Frozen { tick }),
+                    }
+                }
+            }
+            None => {}
         }
         inbox.clear();
         link.drain_shares(&mut inbox)?;

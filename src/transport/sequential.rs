@@ -12,6 +12,8 @@ pub struct SequentialLink {
     /// Shares published in the previous tick, not yet delivered.
     outbox: Vec<Share>,
     commands: Vec<Option<Command>>,
+    /// Nodes that crashed or froze: never stepped again.
+    silent: Vec<bool>,
 }
 
 impl SequentialLink {
@@ -22,6 +24,7 @@ impl SequentialLink {
             nodes,
             outbox: Vec::new(),
             commands: vec![None; n],
+            silent: vec![false; n],
         }
     }
 }
@@ -42,6 +45,12 @@ impl PlantLink for SequentialLink {
         }
         self.outbox.clear();
         for frame in frames {
+            let i = frame.drone as usize;
+            // A crashed or frozen drone simply stops answering, as in the other layouts.
+            if self.silent[i] || self.nodes[i].own_fault(frame.tick).is_some() {
+                self.silent[i] = true;
+                continue;
+            }
             let (share, command) = self.nodes[frame.drone as usize].step(frame);
             self.outbox.push(share);
             self.commands[frame.drone as usize] = Some(command);
