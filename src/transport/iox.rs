@@ -1,0 +1,898 @@
+//! The process layout over iceoryx2 shared memory (DESIGN.md §6).
+//!
+//! One plant process ([`IoxPlantLink`]) and one process per drone ([`IoxDroneLink`])
+//! exchange the messages of `msg.rs` through `ipc::Service` services. Everything of one
+//! run lives under its own iceoryx2 config prefix and service names carrying the run id,
+//! so concurrent runs and parallel tests never meet.
+//!
+//! Services of a run `R` with N drones (limits are set from N and the graph, never left
+//! at iceoryx2's small defaults):
+//!
+//! | service                      | pattern  | writers          | readers                 |
+//! |------------------------------|----------|------------------|-------------------------|
+//! | `swarmshow/R/sensor/i`       | pub/sub  | plant            | drone i                 |
+//! | `swarmshow/R/share/i`        | pub/sub  | drone i          | graph neighbours of i   |
+//! | `swarmshow/R/command/i`      | pub/sub  | drone i          | plant                   |
+//! | `swarmshow/R/plant_wait`     | pub/sub  | plant            | every drone             |
+//! | `swarmshow/R/drone_wake`     | event    | plant            | every drone             |
+//! | `swarmshow/R/plant_inbox`    | event    | every drone      | plant                   |
+//!
+//! Waiting is adaptive and bounded: a waiter polls its subscribers, spins briefly, then
+//! yields, and only then blocks on an event in slices of a few milliseconds, polling the
+//! subscribers again after every slice, so a lost wake-up costs one slice and never a
+//! hang. Events are sent only to a side that said it is about to block: a drone that
+//! blocks for a frame first notifies `plant_inbox` with its id, and the plant wakes the
+//! drones after its next frames; a plant that blocks for commands first publishes a
+//! [`PlantWait`] sample, and a drone that finds one for the tick it just answered
+//! notifies `plant_inbox`. In the steady state (everyone answers within the yield phase)
+//! a tick costs no system call for events at all.
+//!
+//! Startup barrier: the plant checks, through iceoryx2's own listing of ports and nodes,
+//! that every drone holds its ports — and that the subscribers of each share service
+//! belong to exactly the publisher's graph neighbours — before it sends tick 0 (history
+//! is 0: a sample sent before its subscriber exists is lost).
+
+mod drone;
+mod plant;
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use iceoryx2::config::Config;
+use iceoryx2::node::NodeView;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe as ps_factory};
+
+use crate::config::Scenario;
+use crate::msg::MAX_DELAY_TICKS;
+
+pub use drone::IoxDroneLink;
+pub use plant::IoxPlantLink;
+
+/// Errors of setting up, inspecting or cleaning the iceoryx2 resources of a run.
+#[derive(Debug, thiserror::Error)]
+pub enum IoxError {
+    /// The run id cannot name iceoryx2 resources.
+    #[error("run id {id:?}: {reason}")]
+    RunId {
+        /// The offending id.
+        id: String,
+        /// What is allowed.
+        reason: String,
+    },
+    /// A node could not be created.
+    #[error("cannot create the iceoryx2 node {name:?} of run {run}: {detail}")]
+    Node {
+        /// Run id.
+        run: String,
+        /// Node name, e.g. `drone-3`.
+        name: String,
+        /// The middleware's error.
+        detail: String,
+    },
+    /// A service or port could not be opened or created.
+    #[error("service {service}: {detail}")]
+    Service {
+        /// Full service name.
+        service: String,
+        /// What failed.
+        detail: String,
+    },
+    /// Another live process already plays this role in the run.
+    #[error("{role} of run {run} is already running (pid {pid})")]
+    Duplicate {
+        /// Run id.
+        run: String,
+        /// `plant` or `drone 3`.
+        role: String,
+        /// The other process.
+        pid: i32,
+    },
+    /// Not every drone reported ready within the startup timeout.
+    #[error(
+        "run {run}: drones {missing:?} did not report ready within {waited_ms} ms \
+         ({ready} of {n} ready)"
+    )]
+    StartupTimeout {
+        /// Run id.
+        run: String,
+        /// Drone ids that never got all their ports up.
+        missing: Vec<usize>,
+        /// Drones that did.
+        ready: usize,
+        /// N.
+        n: usize,
+        /// How long the plant waited, ms.
+        waited_ms: u64,
+    },
+    /// The plant never showed up for a drone.
+    #[error("run {run}: drone {drone}: no plant appeared within {waited_ms} ms")]
+    NoPlant {
+        /// Run id.
+        run: String,
+        /// The waiting drone.
+        drone: usize,
+        /// How long it waited, ms.
+        waited_ms: u64,
+    },
+    /// The ports seen in iceoryx2 do not match the communication graph.
+    #[error("run {run}: {detail}")]
+    Topology {
+        /// Run id.
+        run: String,
+        /// Which service holds which unexpected port.
+        detail: String,
+    },
+    /// The process cannot open enough file descriptors for this swarm.
+    #[error(
+        "{n} drones need about {needed} file descriptors in the plant ({per_drone} per \
+         drone + {base}), but RLIMIT_NOFILE is {soft} (hard limit {hard}); raise the hard \
+         limit (ulimit -Hn) or fly fewer drones (at most {max_n} fit)"
+    )]
+    FileLimit {
+        /// N.
+        n: usize,
+        /// Estimated need.
+        needed: u64,
+        /// Descriptors per drone.
+        per_drone: u64,
+        /// Fixed part.
+        base: u64,
+        /// Soft limit after raising it.
+        soft: u64,
+        /// Hard limit.
+        hard: u64,
+        /// Largest N the limit carries.
+        max_n: u64,
+    },
+    /// The run still has live processes, so its resources must not be removed.
+    #[error("run {run} still has live processes: {live}")]
+    StillRunning {
+        /// Run id.
+        run: String,
+        /// `plant (pid 12), drone-3 (pid 15)`.
+        live: String,
+    },
+    /// A file of the iceoryx2 root or /dev/shm could not be listed or removed.
+    #[error("{path}: {reason}")]
+    Io {
+        /// The file or directory.
+        path: String,
+        /// The underlying error.
+        reason: std::io::Error,
+    },
+    /// A termination signal arrived during setup.
+    #[error("stopped by a termination request")]
+    Terminated,
+    /// Any other middleware failure.
+    #[error("iceoryx2: {0}")]
+    Middleware(String),
+}
+
+/// Result of this module's setup functions.
+pub type Result<T, E = IoxError> = std::result::Result<T, E>;
+
+/// Longest run id: the iceoryx2 prefix and every service name carry it.
+pub const MAX_RUN_ID_LEN: usize = 40;
+
+/// Nodes a service admits beyond its own ports: the plant's startup check and one
+/// outside inspector (a test, an operator's tool).
+const INSPECTOR_SLACK: usize = 2;
+
+/// Sensor frames a drone can have queued: frame k + 1 is sent only after command k, so
+/// two suffice; the rest is margin for the stop frame.
+const SENSOR_BUFFER: usize = 4;
+/// Commands the plant can have queued per drone (one per tick, plus stale ones).
+const COMMAND_BUFFER: usize = 4;
+/// [`PlantWait`] samples a drone can have queued.
+const PLANT_WAIT_BUFFER: usize = 4;
+
+/// Measured file descriptors the plant holds per drone (N = 64: ≈ 975 in the
+/// prototype); used to refuse an N the RLIMIT_NOFILE cannot carry.
+pub const PLANT_FDS_PER_DRONE: u64 = 40;
+/// Fixed file descriptors of the plant (std streams, log, iceoryx2's own files).
+pub const PLANT_FDS_BASE: u64 = 64;
+
+/// The plant tells the drones it is about to block waiting for the commands of `tick`:
+/// a drone that answers that tick afterwards must wake it.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("swarmshow::iox::PlantWait")]
+pub struct PlantWait {
+    /// The tick whose commands the plant is waiting for.
+    pub tick: u64,
+}
+
+/// How a waiter spends its time before blocking (DESIGN.md §6: spin briefly, then
+/// `yield_now`, then bounded blocking waits that fall back to polling).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WaitPolicy {
+    /// Busy polls with a spin hint before yielding (20). Spinning collapses once
+    /// processes outnumber cores, so this stays short.
+    pub spins: u32,
+    /// How long to poll with `yield_now` before blocking (1 ms).
+    pub yield_for: Duration,
+    /// One bounded blocking wait on an event; the subscribers are polled after each
+    /// (2 ms, inside DESIGN.md's 1–5 ms).
+    pub sleep_slice: Duration,
+}
+
+impl Default for WaitPolicy {
+    fn default() -> Self {
+        Self {
+            spins: 20,
+            yield_for: Duration::from_millis(1),
+            sleep_slice: Duration::from_millis(2),
+        }
+    }
+}
+
+/// Where a waiter is in its [`WaitPolicy`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    Spin,
+    Yield,
+    Sleep,
+}
+
+/// One adaptive wait, started when the waiter first found nothing.
+#[derive(Debug)]
+struct Backoff {
+    policy: WaitPolicy,
+    started: Instant,
+    spins: u32,
+}
+
+impl Backoff {
+    fn new(policy: WaitPolicy) -> Self {
+        Self {
+            policy,
+            started: Instant::now(),
+            spins: 0,
+        }
+    }
+
+    /// The phase of the next wait step; spins and yields are done here, sleeping is
+    /// left to the caller (it must announce itself first).
+    fn step(&mut self) -> Phase {
+        if self.spins < self.policy.spins {
+            self.spins += 1;
+            std::hint::spin_loop();
+            Phase::Spin
+        } else if self.started.elapsed() < self.policy.yield_for {
+            std::thread::yield_now();
+            Phase::Yield
+        } else {
+            Phase::Sleep
+        }
+    }
+
+    fn elapsed(&self) -> Duration {
+        self.started.elapsed()
+    }
+}
+
+/// The communication graph as the transport needs it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Topology {
+    /// Neighbour ids of each drone, sorted.
+    pub neighbours: Vec<Vec<usize>>,
+}
+
+impl Topology {
+    /// The graph of a scenario.
+    pub fn of(scenario: &Scenario) -> Self {
+        let g = scenario.graph();
+        Self {
+            neighbours: (0..scenario.n())
+                .map(|i| g.neighbours(i).iter().map(|&(j, _)| j).collect())
+                .collect(),
+        }
+    }
+
+    /// Number of drones N.
+    pub fn n(&self) -> usize {
+        self.neighbours.len()
+    }
+}
+
+/// Check that a run id can name iceoryx2 resources: 1..=40 characters of
+/// `[A-Za-z0-9-]` (the prefix and service names embed it; `_` separates fields).
+pub fn validate_run_id(id: &str) -> Result<()> {
+    let bad = |reason: &str| IoxError::RunId {
+        id: id.to_string(),
+        reason: reason.to_string(),
+    };
+    if id.is_empty() || id.len() > MAX_RUN_ID_LEN {
+        return Err(bad(&format!("must have 1..={MAX_RUN_ID_LEN} characters")));
+    }
+    if !id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-') {
+        return Err(bad("only letters, digits and '-' are allowed"));
+    }
+    Ok(())
+}
+
+/// The iceoryx2 file-name prefix of a run: every shared-memory object and file of the
+/// run starts with it.
+pub fn run_prefix(run_id: &str) -> String {
+    format!("swarmshow_{run_id}_")
+}
+
+/// Set iceoryx2's log level once per process: errors only (or `IOX2_LOG_LEVEL`), so a
+/// swarm of processes does not print iceoryx2's "No config file" warning N times.
+pub fn quiet_middleware_logs() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| set_log_level_from_env_or(LogLevel::Error));
+}
+
+/// The iceoryx2 config of a run: defaults plus the run's prefix. No config file is read,
+/// so every process of a run agrees on it.
+pub fn run_config(run_id: &str) -> Result<Config> {
+    validate_run_id(run_id)?;
+    quiet_middleware_logs();
+    let mut cfg = Config::default();
+    cfg.global.prefix =
+        FileName::new(run_prefix(run_id).as_bytes()).map_err(|e| IoxError::RunId {
+            id: run_id.to_string(),
+            reason: format!("not a valid prefix: {e:?}"),
+        })?;
+    Ok(cfg)
+}
+
+/// Full service names of a run.
+#[derive(Debug, Clone)]
+struct Names {
+    run: String,
+}
+
+impl Names {
+    fn sensor(&self, i: usize) -> String {
+        format!("swarmshow/{}/sensor/{i}", self.run)
+    }
+    fn share(&self, i: usize) -> String {
+        format!("swarmshow/{}/share/{i}", self.run)
+    }
+    fn command(&self, i: usize) -> String {
+        format!("swarmshow/{}/command/{i}", self.run)
+    }
+    fn plant_wait(&self) -> String {
+        format!("swarmshow/{}/plant_wait", self.run)
+    }
+    fn drone_wake(&self) -> String {
+        format!("swarmshow/{}/drone_wake", self.run)
+    }
+    fn plant_inbox(&self) -> String {
+        format!("swarmshow/{}/plant_inbox", self.run)
+    }
+}
+
+/// Node name of drone `i`.
+pub fn drone_node_name(i: usize) -> String {
+    format!("drone-{i}")
+}
+
+/// Node name of the plant.
+pub const PLANT_NODE_NAME: &str = "plant";
+
+/// Event ids on `plant_inbox`: `i` = drone i is about to block for a frame,
+/// `N + i` = drone i answered while the plant waits, `2N` = a notifier died.
+fn sleeping_event(i: usize) -> EventId {
+    EventId::new(i)
+}
+fn answered_event(n: usize, i: usize) -> EventId {
+    EventId::new(n + i)
+}
+fn dead_event(n: usize) -> EventId {
+    EventId::new(2 * n)
+}
+
+type PsFactory<T> = ps_factory::PortFactory<ipc::Service, T, ()>;
+type EvFactory = event_factory::PortFactory<ipc::Service>;
+type Pub<T> = Publisher<ipc::Service, T, ()>;
+type Sub<T> = Subscriber<ipc::Service, T, ()>;
+type IpcNotifier = Notifier<ipc::Service>;
+type IpcListener = Listener<ipc::Service>;
+
+/// Limits of one publish/subscribe service.
+#[derive(Debug, Clone, Copy)]
+struct PsLimits {
+    publishers: usize,
+    subscribers: usize,
+    buffer: usize,
+}
+
+/// How long opening a service may keep failing while other processes create it.
+const OPEN_RETRY_FOR: Duration = Duration::from_secs(10);
+
+fn service_name(name: &str) -> Result<ServiceName> {
+    ServiceName::new(name).map_err(|e| IoxError::Service {
+        service: name.to_string(),
+        detail: format!("{e:?}"),
+    })
+}
+
+/// Open or create a publish/subscribe service with explicit limits; every process of a
+/// run computes the same limits from the same scenario, so either side may create it.
+fn open_pubsub<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<ipc::Service>,
+    name: &str,
+    limits: PsLimits,
+) -> Result<PsFactory<T>> {
+    let sname = service_name(name)?;
+    let started = Instant::now();
+    loop {
+        // max(1): iceoryx2 refuses 0 (a drone without neighbours has a share service
+        // nobody subscribes to).
+        let r = node
+            .service_builder(&sname)
+            .publish_subscribe::<T>()
+            .max_publishers(limits.publishers.max(1))
+            .max_subscribers(limits.subscribers.max(1))
+            .subscriber_max_buffer_size(limits.buffer)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .max_nodes(limits.publishers + limits.subscribers + INSPECTOR_SLACK)
+            .open_or_create();
+        match r {
+            Ok(f) => return Ok(f),
+            // Creation by another process in flight: retry, bounded.
+            Err(e) if started.elapsed() < OPEN_RETRY_FOR => {
+                let _ = e;
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            Err(e) => {
+                return Err(IoxError::Service {
+                    service: name.to_string(),
+                    detail: format!("{e:?}"),
+                });
+            }
+        }
+    }
+}
+
+/// Open or create an event service with explicit limits.
+fn open_event(
+    node: &Node<ipc::Service>,
+    name: &str,
+    notifiers: usize,
+    listeners: usize,
+    max_event_id: usize,
+    dead: Option<EventId>,
+) -> Result<EvFactory> {
+    let sname = service_name(name)?;
+    let started = Instant::now();
+    loop {
+        let mut b = node
+            .service_builder(&sname)
+            .event()
+            .max_notifiers(notifiers.max(1))
+            .max_listeners(listeners.max(1))
+            .max_nodes(notifiers + listeners + INSPECTOR_SLACK)
+            .event_id_max_value(max_event_id)
+            .disable_notifier_created_event()
+            .disable_notifier_dropped_event()
+            .disable_deadline();
+        b = match dead {
+            Some(id) => b.notifier_dead_event(id),
+            None => b.disable_notifier_dead_event(),
+        };
+        match b.open_or_create() {
+            Ok(f) => return Ok(f),
+            Err(_) if started.elapsed() < OPEN_RETRY_FOR => {
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            Err(e) => {
+                return Err(IoxError::Service {
+                    service: name.to_string(),
+                    detail: format!("{e:?}"),
+                });
+            }
+        }
+    }
+}
+
+fn port_err(service: &str, what: &str, e: impl std::fmt::Debug) -> IoxError {
+    IoxError::Service {
+        service: service.to_string(),
+        detail: format!("cannot create {what}: {e:?}"),
+    }
+}
+
+fn transport_err(what: &str, e: impl std::fmt::Debug) -> crate::transport::TransportError {
+    crate::transport::TransportError::Middleware(format!("{what}: {e:?}"))
+}
+
+fn create_node(cfg: &Config, run: &str, name: &str) -> Result<Node<ipc::Service>> {
+    let node_err = |detail: String| IoxError::Node {
+        run: run.to_string(),
+        name: name.to_string(),
+        detail,
+    };
+    let nname = NodeName::new(name).map_err(|e| node_err(format!("{e:?}")))?;
+    NodeBuilder::new()
+        .name(&nname)
+        .config(cfg)
+        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+        .create::<ipc::Service>()
+        .map_err(|e| node_err(format!("{e:?}")))
+}
+
+/// A node of a run as iceoryx2 lists it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NodeEntry {
+    /// iceoryx2's unique node id.
+    pub id: u128,
+    /// Node name (`plant`, `drone-3`), empty when its details are unreadable.
+    pub name: String,
+    /// Owner process, when known.
+    pub pid: Option<i32>,
+    /// Whether its process is alive (false: dead, stale resources).
+    pub alive: bool,
+}
+
+/// Every node of a run, as iceoryx2's `Node::list` sees it. Dead nodes are listed with
+/// `alive = false` and, when `clean` is set, their stale resources are removed.
+pub fn list_nodes(cfg: &Config, clean: bool) -> Result<Vec<NodeEntry>> {
+    let mut out = Vec::new();
+    let mut dead = Vec::new();
+    let entry = |view: &dyn NodeView, alive: bool| NodeEntry {
+        id: view.id().value(),
+        name: view
+            .details()
+            .as_ref()
+            .map(|d| d.name().as_str().to_string())
+            .unwrap_or_default(),
+        pid: view.details().as_ref().map(|d| d.process_id().value()),
+        alive,
+    };
+    Node::<ipc::Service>::list(cfg, |state| {
+        match state {
+            NodeState::Alive(v) => out.push(entry(&v, true)),
+            NodeState::Dead(v) => {
+                out.push(entry(&v, false));
+                dead.push(v);
+            }
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| IoxError::Middleware(format!("listing the nodes: {e:?}")))?;
+    if clean {
+        for v in dead {
+            // Another process may be cleaning the same node: that is fine.
+            let _ = v.try_remove_stale_resources();
+        }
+    }
+    Ok(out)
+}
+
+/// The drone id a node name stands for.
+fn drone_of_name(name: &str) -> Option<usize> {
+    name.strip_prefix("drone-")?.parse().ok()
+}
+
+/// Latched termination request (SIGINT/SIGTERM), as seen by iceoryx2's signal handler
+/// (installed by a node created with `HandleTerminationRequests`). iceoryx2 forgets a
+/// signal once it is read, so it is latched here.
+#[derive(Debug)]
+struct Termination {
+    requested: bool,
+    last_check: Instant,
+}
+
+/// How often the hot path looks at the termination flag (a system call).
+const TERMINATION_CHECK_EVERY: Duration = Duration::from_millis(20);
+
+impl Termination {
+    fn new() -> Self {
+        Self {
+            requested: false,
+            last_check: Instant::now(),
+        }
+    }
+
+    /// Whether a termination was requested; asks iceoryx2 now.
+    fn check(&mut self, node: &Node<ipc::Service>) -> bool {
+        self.last_check = Instant::now();
+        if !self.requested && node.wait(Duration::ZERO).is_err() {
+            self.requested = true;
+        }
+        self.requested
+    }
+
+    /// As [`Self::check`], but at most every [`TERMINATION_CHECK_EVERY`].
+    fn check_now_and_then(&mut self, node: &Node<ipc::Service>) -> bool {
+        if self.requested || self.last_check.elapsed() >= TERMINATION_CHECK_EVERY {
+            self.check(node)
+        } else {
+            false
+        }
+    }
+}
+
+/// What [`cleanup_run`] found and removed.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct CleanupReport {
+    /// Dead nodes whose stale resources were removed.
+    pub dead_nodes: usize,
+    /// Files removed from /dev/shm and the iceoryx2 root (including the per-prefix
+    /// `..._global_mgmt` segment iceoryx2 leaves after clean exits).
+    pub files: Vec<PathBuf>,
+}
+
+/// Where iceoryx2 keeps a run's shared-memory objects and files.
+fn resource_dirs(cfg: &Config) -> Vec<PathBuf> {
+    let root = PathBuf::from(cfg.global.root_path().to_string());
+    vec![
+        PathBuf::from("/dev/shm"),
+        root.clone(),
+        PathBuf::from(cfg.global.service_dir().to_string()),
+        PathBuf::from(cfg.global.node_dir().to_string()),
+    ]
+}
+
+/// Every file of a run left in /dev/shm or the iceoryx2 root (its name starts with the
+/// run's prefix). Empty after a clean run.
+pub fn leftover_files(run_id: &str) -> Result<Vec<PathBuf>> {
+    let cfg = run_config(run_id)?;
+    let prefix = run_prefix(run_id);
+    let mut out = Vec::new();
+    for dir in resource_dirs(&cfg) {
+        let entries = match std::fs::read_dir(&dir) {
+            Ok(e) => e,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+            Err(reason) => {
+                return Err(IoxError::Io {
+                    path: dir.display().to_string(),
+                    reason,
+                });
+            }
+        };
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                out.push(e.path());
+            }
+        }
+    }
+    out.sort();
+    out.dedup();
+    Ok(out)
+}
+
+/// Remove everything of run `run_id` from /dev/shm and the iceoryx2 root: first the
+/// stale resources of dead nodes (a killed run), then, when no node of the run is
+/// alive, every remaining file with the run's prefix (among them the small
+/// `..._global_mgmt` segment iceoryx2 leaves even after clean exits). Refuses with
+/// [`IoxError::StillRunning`] to touch the files of a run that has live processes.
+pub fn cleanup_run(run_id: &str) -> Result<CleanupReport> {
+    let cfg = run_config(run_id)?;
+    let nodes = list_nodes(&cfg, true)?;
+    let mut report = CleanupReport {
+        dead_nodes: nodes.iter().filter(|n| !n.alive).count(),
+        files: Vec::new(),
+    };
+    let live: Vec<String> = nodes
+        .iter()
+        .filter(|n| n.alive)
+        .map(|n| match n.pid {
+            Some(p) => format!("{} (pid {p})", n.name),
+            None => n.name.clone(),
+        })
+        .collect();
+    if !live.is_empty() {
+        return Err(IoxError::StillRunning {
+            run: run_id.to_string(),
+            live: live.join(", "),
+        });
+    }
+    for path in leftover_files(run_id)? {
+        let r = if path.is_dir() {
+            std::fs::remove_dir_all(&path)
+        } else {
+            std::fs::remove_file(&path)
+        };
+        match r {
+            Ok(()) => report.files.push(path),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(reason) => {
+                return Err(IoxError::Io {
+                    path: path.display().to_string(),
+                    reason,
+                });
+            }
+        }
+    }
+    Ok(report)
+}
+
+/// Subscribers of every share service of a run, as iceoryx2 lists its ports: entry `i`
+/// holds the drone ids (from their node names) owning a subscriber of drone i's share
+/// service, sorted; `None` when that service does not exist (yet). Nodes whose name is
+/// not a drone's are reported as `usize::MAX`.
+pub fn share_subscribers(run_id: &str, n: usize) -> Result<Vec<Option<Vec<usize>>>> {
+    let cfg = run_config(run_id)?;
+    let names = Names {
+        run: run_id.to_string(),
+    };
+    let nodes = list_nodes(&cfg, false)?;
+    let node = create_node(&cfg, run_id, "inspector")?;
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let sname = service_name(&names.share(i))?;
+        let Ok(f) = node
+            .service_builder(&sname)
+            .publish_subscribe::<crate::msg::Share>()
+            .open()
+        else {
+            out.push(None);
+            continue;
+        };
+        out.push(Some(subscriber_drones(&f, &nodes)));
+    }
+    Ok(out)
+}
+
+/// Drone ids owning the subscribers of a service (via node names), sorted.
+fn subscriber_drones<T: std::fmt::Debug + ZeroCopySend>(
+    f: &PsFactory<T>,
+    nodes: &[NodeEntry],
+) -> Vec<usize> {
+    let mut ids = Vec::new();
+    f.dynamic_config().list_subscribers(|d| {
+        let owner = nodes.iter().find(|e| e.id == d.node_id.value());
+        ids.push(
+            owner
+                .and_then(|e| drone_of_name(&e.name))
+                .unwrap_or(usize::MAX),
+        );
+        CallbackProgression::Continue
+    });
+    ids.sort_unstable();
+    ids
+}
+
+/// Raise RLIMIT_NOFILE to the hard limit and check that the plant of an `n`-drone run
+/// fits in it. Returns the soft limit now in force.
+pub fn raise_file_limit(n: usize) -> Result<u64> {
+    let mut lim = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit/setrlimit only read/write the struct passed by pointer.
+    unsafe {
+        if libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim) != 0 {
+            return Err(IoxError::Io {
+                path: "RLIMIT_NOFILE".into(),
+                reason: std::io::Error::last_os_error(),
+            });
+        }
+        if lim.rlim_cur < lim.rlim_max {
+            let raised = libc::rlimit {
+                rlim_cur: lim.rlim_max,
+                rlim_max: lim.rlim_max,
+            };
+            if libc::setrlimit(libc::RLIMIT_NOFILE, &raised) == 0 {
+                lim = raised;
+            }
+        }
+    }
+    let soft: u64 = lim.rlim_cur;
+    let needed = PLANT_FDS_PER_DRONE * n as u64 + PLANT_FDS_BASE;
+    if needed > soft {
+        return Err(IoxError::FileLimit {
+            n,
+            needed,
+            per_drone: PLANT_FDS_PER_DRONE,
+            base: PLANT_FDS_BASE,
+            soft,
+            hard: lim.rlim_max,
+            max_n: soft.saturating_sub(PLANT_FDS_BASE) / PLANT_FDS_PER_DRONE,
+        });
+    }
+    Ok(soft)
+}
+
+/// File descriptors this process has open (Linux `/proc/self/fd`), for measurements.
+pub fn open_fds() -> Option<usize> {
+    std::fs::read_dir("/proc/self/fd").ok().map(|d| d.count())
+}
+
+/// Bounds of the plant's side.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantTimeouts {
+    /// Longest wait for every drone to report ready (60 s: N = 256 took ≈ 4 s here).
+    pub startup: Duration,
+    /// A live drone that does not answer a tick within this is reported lost
+    /// ([`crate::run::DEFAULT_ANSWER_TIMEOUT`]).
+    pub answer: Duration,
+    /// Longest wait for the drones to exit after their stop frames (5 s).
+    pub finish: Duration,
+}
+
+impl Default for PlantTimeouts {
+    fn default() -> Self {
+        Self {
+            startup: Duration::from_secs(60),
+            answer: crate::run::DEFAULT_ANSWER_TIMEOUT,
+            finish: Duration::from_secs(5),
+        }
+    }
+}
+
+/// The share service limits of drone `i`: one publisher, a subscriber per neighbour,
+/// and a buffer deep enough for the longest communication delay.
+fn share_limits(topology: &Topology, i: usize) -> PsLimits {
+    PsLimits {
+        publishers: 1,
+        subscribers: topology.neighbours[i].len(),
+        buffer: MAX_DELAY_TICKS,
+    }
+}
+
+fn sensor_limits() -> PsLimits {
+    PsLimits {
+        publishers: 1,
+        subscribers: 1,
+        buffer: SENSOR_BUFFER,
+    }
+}
+
+fn command_limits() -> PsLimits {
+    PsLimits {
+        publishers: 1,
+        subscribers: 1,
+        buffer: COMMAND_BUFFER,
+    }
+}
+
+fn plant_wait_limits(n: usize) -> PsLimits {
+    PsLimits {
+        publishers: 1,
+        subscribers: n,
+        buffer: PLANT_WAIT_BUFFER,
+    }
+}
+
+fn open_drone_wake(node: &Node<ipc::Service>, names: &Names, n: usize) -> Result<EvFactory> {
+    open_event(node, &names.drone_wake(), 1, n, 1, None)
+}
+
+fn open_plant_inbox(node: &Node<ipc::Service>, names: &Names, n: usize) -> Result<EvFactory> {
+    open_event(node, &names.plant_inbox(), n, 1, 2 * n, Some(dead_event(n)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_ids_are_checked() {
+        assert!(validate_run_id("t42-a").is_ok());
+        assert!(validate_run_id("").is_err());
+        assert!(validate_run_id("a_b").is_err());
+        assert!(validate_run_id("a/b").is_err());
+        assert!(validate_run_id(&"x".repeat(MAX_RUN_ID_LEN + 1)).is_err());
+    }
+
+    #[test]
+    fn drone_names_round_trip() {
+        assert_eq!(drone_of_name(&drone_node_name(17)), Some(17));
+        assert_eq!(drone_of_name(PLANT_NODE_NAME), None);
+    }
+
+    #[test]
+    fn backoff_spins_then_yields_then_sleeps() {
+        let mut b = Backoff::new(WaitPolicy {
+            spins: 2,
+            yield_for: Duration::ZERO,
+            sleep_slice: Duration::from_millis(1),
+        });
+        assert_eq!(b.step(), Phase::Spin);
+        assert_eq!(b.step(), Phase::Spin);
+        assert_eq!(b.step(), Phase::Sleep);
+    }
+}

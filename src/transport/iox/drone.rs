@@ -1,0 +1,379 @@
+//! One drone's side of the process layout: its sensor subscriber, its share publisher,
+//! a share subscriber per graph neighbour (and for no one else), its command publisher,
+//! and the watch on the plant's process.
+
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::*;
+
+use super::{
+    Backoff, EvFactory, IoxError, IpcListener, IpcNotifier, Names, PLANT_NODE_NAME, Phase,
+    PlantWait, PsFactory, Pub, Result, Sub, Termination, Topology, WaitPolicy, answered_event,
+    command_limits, create_node, drone_node_name, list_nodes, open_drone_wake, open_plant_inbox,
+    open_pubsub, plant_wait_limits, port_err, run_config, sensor_limits, share_limits,
+    sleeping_event, transport_err,
+};
+use crate::msg::{Command, SensorFrame, Share};
+use crate::transport::{DroneLink, TransportError};
+
+/// How often a drone that has not found its plant yet lists the nodes again.
+const FIND_PLANT_EVERY: Duration = Duration::from_millis(50);
+
+/// The plant's process, watched through a pidfd (readable once it has exited, zombie or
+/// not) with `kill(pid, 0)` as the fallback.
+#[derive(Debug)]
+struct PlantWatch {
+    pid: i32,
+    pidfd: Option<OwnedFd>,
+}
+
+impl PlantWatch {
+    fn new(pid: i32) -> Self {
+        // SAFETY: pidfd_open takes a pid and flags and returns a new descriptor or -1.
+        let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid, 0) };
+        let pidfd = (fd >= 0).then(|| {
+            // SAFETY: `fd` was just returned by pidfd_open and is owned by nobody else.
+            unsafe { OwnedFd::from_raw_fd(fd as i32) }
+        });
+        Self { pid, pidfd }
+    }
+
+    fn alive(&self) -> bool {
+        match &self.pidfd {
+            Some(fd) => {
+                let mut p = libc::pollfd {
+                    fd: fd.as_raw_fd(),
+                    events: libc::POLLIN,
+                    revents: 0,
+                };
+                // SAFETY: one valid pollfd, zero timeout.
+                let r = unsafe { libc::poll(&mut p, 1, 0) };
+                !(r > 0 && p.revents & (libc::POLLIN | libc::POLLHUP | libc::POLLERR) != 0)
+            }
+            // SAFETY: signal 0 only checks that the process exists.
+            None => unsafe { libc::kill(self.pid, 0) == 0 },
+        }
+    }
+}
+
+/// A drone's end of a run over iceoryx2.
+pub struct IoxDroneLink {
+    run: String,
+    id: usize,
+    n: usize,
+    cfg: iceoryx2::config::Config,
+    sensor_factory: PsFactory<SensorFrame>,
+    sensor: Sub<SensorFrame>,
+    _share_factory: PsFactory<Share>,
+    share_pub: Pub<Share>,
+    _neighbour_factories: Vec<PsFactory<Share>>,
+    neighbour_subs: Vec<Sub<Share>>,
+    _command_factory: PsFactory<Command>,
+    command_pub: Pub<Command>,
+    _wait_factory: PsFactory<PlantWait>,
+    plant_wait: Sub<PlantWait>,
+    _wake_factory: EvFactory,
+    wake: IpcListener,
+    _inbox_factory: EvFactory,
+    inbox: IpcNotifier,
+    policy: WaitPolicy,
+    startup_timeout: Duration,
+    /// Lowest tick a frame may carry; older frames are stale duplicates.
+    next_tick: u64,
+    plant: Option<PlantWatch>,
+    last_plant_search: Option<Instant>,
+    created: Instant,
+    term: Termination,
+    // Declared last: dropped after every port created from it.
+    node: Node<ipc::Service>,
+}
+
+impl std::fmt::Debug for IoxDroneLink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("IoxDroneLink")
+            .field("run", &self.run)
+            .field("drone", &self.id)
+            .field("neighbours", &self.neighbour_subs.len())
+            .field("policy", &self.policy)
+            .finish_non_exhaustive()
+    }
+}
+
+impl IoxDroneLink {
+    /// Create drone `id`'s node and ports in run `run_id`: subscribers only for its own
+    /// sensor service and its graph neighbours' share services. A second live process
+    /// claiming the same drone id is refused. `startup_timeout` bounds the wait for the
+    /// plant's first frame.
+    pub fn create(
+        run_id: &str,
+        topology: &Topology,
+        id: usize,
+        policy: WaitPolicy,
+        startup_timeout: Duration,
+    ) -> Result<Self> {
+        let n = topology.n();
+        let cfg = run_config(run_id)?;
+        let name = drone_node_name(id);
+        for e in list_nodes(&cfg, false)? {
+            if e.alive && e.name == name {
+                return Err(IoxError::Duplicate {
+                    run: run_id.to_string(),
+                    role: format!("drone {id}"),
+                    pid: e.pid.unwrap_or(0),
+                });
+            }
+        }
+        let node = create_node(&cfg, run_id, &name)?;
+        let mut term = Termination::new();
+        // The first look installs iceoryx2's SIGINT/SIGTERM handler.
+        if term.check(&node) {
+            return Err(IoxError::Terminated);
+        }
+        let names = Names {
+            run: run_id.to_string(),
+        };
+
+        let sname = names.sensor(id);
+        let sensor_factory = open_pubsub::<SensorFrame>(&node, &sname, sensor_limits())?;
+        let sensor = sensor_factory
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_err(&sname, "the subscriber", e))?;
+
+        let sname = names.share(id);
+        let share_factory = open_pubsub::<Share>(&node, &sname, share_limits(topology, id))?;
+        let share_pub = share_factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_err(&sname, "the publisher", e))?;
+
+        let mut neighbour_factories = Vec::new();
+        let mut neighbour_subs = Vec::new();
+        for &j in &topology.neighbours[id] {
+            let sname = names.share(j);
+            let f = open_pubsub::<Share>(&node, &sname, share_limits(topology, j))?;
+            neighbour_subs.push(
+                f.subscriber_builder()
+                    .create()
+                    .map_err(|e| port_err(&sname, "a subscriber", e))?,
+            );
+            neighbour_factories.push(f);
+        }
+
+        let sname = names.command(id);
+        let command_factory = open_pubsub::<Command>(&node, &sname, command_limits())?;
+        let command_pub = command_factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_err(&sname, "the publisher", e))?;
+
+        let sname = names.plant_wait();
+        let wait_factory = open_pubsub::<PlantWait>(&node, &sname, plant_wait_limits(n))?;
+        let plant_wait = wait_factory
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_err(&sname, "the subscriber", e))?;
+
+        let wake_factory = open_drone_wake(&node, &names, n)?;
+        let wake = wake_factory
+            .listener_builder()
+            .create()
+            .map_err(|e| port_err(&names.drone_wake(), "the listener", e))?;
+        let inbox_factory = open_plant_inbox(&node, &names, n)?;
+        let inbox = inbox_factory
+            .notifier_builder()
+            .default_event_id(sleeping_event(id))
+            .create()
+            .map_err(|e| port_err(&names.plant_inbox(), "the notifier", e))?;
+        // A hint for the plant's startup barrier; it polls the ports anyway.
+        let _ = inbox.notify();
+
+        Ok(Self {
+            run: run_id.to_string(),
+            id,
+            n,
+            cfg,
+            sensor_factory,
+            sensor,
+            _share_factory: share_factory,
+            share_pub,
+            _neighbour_factories: neighbour_factories,
+            neighbour_subs,
+            _command_factory: command_factory,
+            command_pub,
+            _wait_factory: wait_factory,
+            plant_wait,
+            _wake_factory: wake_factory,
+            wake,
+            _inbox_factory: inbox_factory,
+            inbox,
+            policy,
+            startup_timeout,
+            next_tick: 0,
+            plant: None,
+            last_plant_search: None,
+            created: Instant::now(),
+            term,
+            node,
+        })
+    }
+
+    /// The drone id.
+    pub fn id(&self) -> usize {
+        self.id
+    }
+
+    /// The plant's process id, once the drone has found the plant.
+    pub fn plant_pid(&self) -> Option<i32> {
+        self.plant.as_ref().map(|p| p.pid)
+    }
+
+    /// The next frame in the subscriber, dropping stale ones.
+    fn poll_frame(&mut self) -> Result<Option<SensorFrame>, TransportError> {
+        loop {
+            match self.sensor.receive() {
+                Ok(Some(s)) => {
+                    let f = *s;
+                    if f.is_stop() || f.tick >= self.next_tick {
+                        self.next_tick = f.tick + 1;
+                        return Ok(Some(f));
+                    }
+                }
+                Ok(None) => return Ok(None),
+                Err(e) => return Err(transport_err("receiving a sensor frame", e)),
+            }
+        }
+    }
+
+    /// Fails when the plant is gone, or never came within the startup timeout.
+    fn check_plant(&mut self) -> Result<(), TransportError> {
+        if let Some(p) = &self.plant {
+            if p.alive() {
+                return Ok(());
+            }
+            return Err(TransportError::PeerGone {
+                what: "plant".into(),
+                detail: format!(
+                    "its process (pid {}) exited without sending drone {} a stop frame",
+                    p.pid, self.id
+                ),
+            });
+        }
+        if self
+            .last_plant_search
+            .is_none_or(|t| t.elapsed() >= FIND_PLANT_EVERY)
+        {
+            self.last_plant_search = Some(Instant::now());
+            let mut publisher = None;
+            self.sensor_factory.dynamic_config().list_publishers(|d| {
+                publisher = Some(d.node_id.value());
+                CallbackProgression::Stop
+            });
+            if let Some(node_id) = publisher {
+                let nodes =
+                    list_nodes(&self.cfg, false).map_err(|e| transport_err("listing nodes", e))?;
+                if let Some(pid) = nodes
+                    .iter()
+                    .find(|e| e.id == node_id && e.alive && e.name == PLANT_NODE_NAME)
+                    .and_then(|e| e.pid)
+                {
+                    self.plant = Some(PlantWatch::new(pid));
+                    return Ok(());
+                }
+            }
+        }
+        if self.created.elapsed() >= self.startup_timeout {
+            return Err(TransportError::PeerGone {
+                what: "plant".into(),
+                detail: format!(
+                    "{}",
+                    IoxError::NoPlant {
+                        run: self.run.clone(),
+                        drone: self.id,
+                        waited_ms: self.created.elapsed().as_millis() as u64,
+                    }
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl DroneLink for IoxDroneLink {
+    fn recv_frame(&mut self) -> Result<SensorFrame, TransportError> {
+        let mut backoff = Backoff::new(self.policy);
+        loop {
+            if let Some(f) = self.poll_frame()? {
+                return Ok(f);
+            }
+            if self.term.check_now_and_then(&self.node) {
+                return Err(TransportError::Terminated);
+            }
+            if backoff.step() != Phase::Sleep {
+                continue;
+            }
+            // About to block: tell the plant first, then look once more, so a frame sent
+            // before the plant saw the announcement is not slept through.
+            let _ = self.inbox.notify();
+            if let Some(f) = self.poll_frame()? {
+                return Ok(f);
+            }
+            if let Err(e) = self.wake.timed_wait(|_| {}, self.policy.sleep_slice) {
+                if self.term.check(&self.node) {
+                    return Err(TransportError::Terminated);
+                }
+                return Err(transport_err("waiting for the plant's wake-up", e));
+            }
+            if self.term.check(&self.node) {
+                return Err(TransportError::Terminated);
+            }
+            self.check_plant()?;
+        }
+    }
+
+    fn drain_shares(&mut self, out: &mut Vec<Share>) -> Result<(), TransportError> {
+        for (k, sub) in self.neighbour_subs.iter().enumerate() {
+            loop {
+                match sub.receive() {
+                    Ok(Some(s)) => out.push(*s),
+                    Ok(None) => break,
+                    Err(e) => {
+                        return Err(transport_err(&format!("receiving neighbour share #{k}"), e));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn publish(&mut self, share: &Share, command: &Command) -> Result<(), TransportError> {
+        // Neighbours may be gone (lost drones): a share reaching fewer of them is fine.
+        self.share_pub
+            .send_copy(*share)
+            .map_err(|e| transport_err("publishing the share", e))?;
+        let reached = self
+            .command_pub
+            .send_copy(*command)
+            .map_err(|e| transport_err("publishing the command", e))?;
+        if reached == 0 {
+            return Err(TransportError::PeerGone {
+                what: "plant".into(),
+                detail: format!("the command of drone {} reached no subscriber", self.id),
+            });
+        }
+        // Is the plant blocking for this very tick? Then it must be woken.
+        if self.plant_wait.has_samples().unwrap_or(true) {
+            let mut newest = None;
+            while let Ok(Some(s)) = self.plant_wait.receive() {
+                newest = Some(s.tick);
+            }
+            if newest == Some(command.tick) {
+                let _ = self
+                    .inbox
+                    .notify_with_custom_event_id(answered_event(self.n, self.id));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,599 @@
+//! The plant's side of the process layout: a sensor publisher and a command subscriber
+//! per drone, the startup barrier, loss detection and the stop frames.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::*;
+
+use super::{
+    Backoff, EvFactory, IoxError, IpcListener, IpcNotifier, Names, NodeEntry, PLANT_NODE_NAME,
+    Phase, PlantTimeouts, PlantWait, PsFactory, Pub, Result, Sub, Termination, Topology,
+    WaitPolicy, command_limits, create_node, dead_event, drone_of_name, list_nodes,
+    open_drone_wake, open_plant_inbox, open_pubsub, plant_wait_limits, port_err, run_config,
+    sensor_limits, service_name, transport_err,
+};
+use crate::msg::{Command, SensorFrame, Share};
+use crate::transport::{PlantLink, TransportError};
+
+/// How often a waiting plant asks iceoryx2 which drone nodes have died (listing every
+/// node costs about a millisecond at N = 64, so not on every slice).
+const LIVENESS_EVERY: Duration = Duration::from_millis(20);
+
+/// How often the startup barrier looks at the ports.
+const BARRIER_POLL: Duration = Duration::from_millis(5);
+
+/// The plant's end of a run over iceoryx2.
+pub struct IoxPlantLink {
+    run: String,
+    cfg: iceoryx2::config::Config,
+    names: Names,
+    topology: Topology,
+    sensors: Vec<PsFactory<SensorFrame>>,
+    sensor_pubs: Vec<Pub<SensorFrame>>,
+    commands: Vec<PsFactory<Command>>,
+    command_subs: Vec<Sub<Command>>,
+    _wait_factory: PsFactory<PlantWait>,
+    wait_pub: Pub<PlantWait>,
+    wake_factory: EvFactory,
+    wake: IpcNotifier,
+    inbox_factory: EvFactory,
+    inbox: IpcListener,
+    policy: WaitPolicy,
+    timeouts: PlantTimeouts,
+    /// iceoryx2 node id of each drone, learned at the barrier.
+    drone_nodes: Vec<Option<u128>>,
+    received: Vec<bool>,
+    /// Drones whose last frame reached no subscriber: their process is gone.
+    unreachable: Vec<bool>,
+    /// A drone announced it is about to block for a frame.
+    sleepers: bool,
+    /// A notifier of `plant_inbox` died (iceoryx2's notifier-dead event).
+    notifier_died: bool,
+    term: Termination,
+    finished: bool,
+    /// The frames of this tick were sent (a stop after a crash must not repeat them).
+    last_tick: u64,
+    // Declared last: dropped after every port created from it.
+    node: Node<ipc::Service>,
+}
+
+impl std::fmt::Debug for IoxPlantLink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("IoxPlantLink")
+            .field("run", &self.run)
+            .field("drones", &self.topology.n())
+            .field("policy", &self.policy)
+            .field("timeouts", &self.timeouts)
+            .finish_non_exhaustive()
+    }
+}
+
+/// What the startup barrier saw.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Startup {
+    /// Time from the plant's first look to every drone ready.
+    pub waited: Duration,
+    /// Process id of each drone, as iceoryx2's node details give it.
+    pub drone_pids: Vec<Option<i32>>,
+}
+
+impl IoxPlantLink {
+    /// Create the plant's node, services and ports for run `run_id`. Stale resources of
+    /// a killed earlier run with this id are cleaned first; a live plant of the same run
+    /// is refused.
+    pub fn create(
+        run_id: &str,
+        topology: Topology,
+        policy: WaitPolicy,
+        timeouts: PlantTimeouts,
+    ) -> Result<Self> {
+        let cfg = run_config(run_id)?;
+        for e in list_nodes(&cfg, true)? {
+            if e.alive && e.name == PLANT_NODE_NAME {
+                return Err(IoxError::Duplicate {
+                    run: run_id.to_string(),
+                    role: "the plant".into(),
+                    pid: e.pid.unwrap_or(0),
+                });
+            }
+        }
+        let node = create_node(&cfg, run_id, PLANT_NODE_NAME)?;
+        let mut term = Termination::new();
+        // The first look installs iceoryx2's SIGINT/SIGTERM handler.
+        if term.check(&node) {
+            return Err(IoxError::Terminated);
+        }
+        let names = Names {
+            run: run_id.to_string(),
+        };
+        let n = topology.n();
+        let mut sensors = Vec::with_capacity(n);
+        let mut sensor_pubs = Vec::with_capacity(n);
+        let mut commands = Vec::with_capacity(n);
+        let mut command_subs = Vec::with_capacity(n);
+        for i in 0..n {
+            let name = names.sensor(i);
+            let f = open_pubsub::<SensorFrame>(&node, &name, sensor_limits())?;
+            sensor_pubs.push(
+                f.publisher_builder()
+                    .create()
+                    .map_err(|e| port_err(&name, "the publisher", e))?,
+            );
+            sensors.push(f);
+            let name = names.command(i);
+            let f = open_pubsub::<Command>(&node, &name, command_limits())?;
+            command_subs.push(
+                f.subscriber_builder()
+                    .create()
+                    .map_err(|e| port_err(&name, "the subscriber", e))?,
+            );
+            commands.push(f);
+        }
+        let name = names.plant_wait();
+        let wait_factory = open_pubsub::<PlantWait>(&node, &name, plant_wait_limits(n))?;
+        let wait_pub = wait_factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_err(&name, "the publisher", e))?;
+        let wake_factory = open_drone_wake(&node, &names, n)?;
+        let wake = wake_factory
+            .notifier_builder()
+            .default_event_id(EventId::new(0))
+            .create()
+            .map_err(|e| port_err(&names.drone_wake(), "the notifier", e))?;
+        let inbox_factory = open_plant_inbox(&node, &names, n)?;
+        let inbox = inbox_factory
+            .listener_builder()
+            .create()
+            .map_err(|e| port_err(&names.plant_inbox(), "the listener", e))?;
+        Ok(Self {
+            run: run_id.to_string(),
+            cfg,
+            names,
+            sensors,
+            sensor_pubs,
+            commands,
+            command_subs,
+            _wait_factory: wait_factory,
+            wait_pub,
+            wake_factory,
+            wake,
+            inbox_factory,
+            inbox,
+            policy,
+            timeouts,
+            drone_nodes: vec![None; n],
+            received: vec![false; n],
+            unreachable: vec![false; n],
+            sleepers: false,
+            notifier_died: false,
+            term,
+            finished: false,
+            last_tick: 0,
+            topology,
+            node,
+        })
+    }
+
+    /// The run id.
+    pub fn run_id(&self) -> &str {
+        &self.run
+    }
+
+    /// The startup barrier: wait, bounded by the startup timeout, until every drone
+    /// holds all its ports, checked through iceoryx2's own listing of ports and nodes.
+    /// Fails at once when a share service has a subscriber that is not a graph
+    /// neighbour of its publisher, and on timeout names the drones still missing.
+    pub fn wait_for_drones(&mut self) -> Result<Startup> {
+        let started = Instant::now();
+        let n = self.topology.n();
+        let mut shares: Vec<Option<PsFactory<Share>>> = (0..n).map(|_| None).collect();
+        loop {
+            if self.term.check(&self.node) {
+                return Err(IoxError::Terminated);
+            }
+            for (i, slot) in shares.iter_mut().enumerate() {
+                if slot.is_none() {
+                    let name = service_name(&self.names.share(i))?;
+                    // Not there yet: drone i has not started; looked at again next round.
+                    *slot = self
+                        .node
+                        .service_builder(&name)
+                        .publish_subscribe::<Share>()
+                        .open()
+                        .ok();
+                }
+            }
+            // Counting ports is cheap (shared memory); listing nodes is not, so the
+            // identity check runs only once the counts are complete, or at the deadline.
+            let counts_done = self.counts_complete(&shares);
+            let timed_out = started.elapsed() >= self.timeouts.startup;
+            if counts_done || timed_out {
+                let (missing, nodes, pids) = self.identity_check(&shares)?;
+                if missing.is_empty() {
+                    self.drone_nodes = nodes;
+                    return Ok(Startup {
+                        waited: started.elapsed(),
+                        drone_pids: pids,
+                    });
+                }
+                if timed_out {
+                    return Err(IoxError::StartupTimeout {
+                        run: self.run.clone(),
+                        ready: n - missing.len(),
+                        missing,
+                        n,
+                        waited_ms: started.elapsed().as_millis() as u64,
+                    });
+                }
+            }
+            // Drones notify the inbox when their ports are up; the timeout keeps polling.
+            let _ = self.inbox.timed_wait(|_| {}, BARRIER_POLL);
+        }
+    }
+
+    fn counts_complete(&self, shares: &[Option<PsFactory<Share>>]) -> bool {
+        let n = self.topology.n();
+        (0..n).all(|i| {
+            self.sensors[i].dynamic_config().number_of_subscribers() == 1
+                && self.commands[i].dynamic_config().number_of_publishers() == 1
+                && shares[i].as_ref().is_some_and(|f| {
+                    let d = f.dynamic_config();
+                    d.number_of_publishers() == 1
+                        && d.number_of_subscribers() == self.topology.neighbours[i].len()
+                })
+        }) && self.wake_factory.dynamic_config().number_of_listeners() == n
+            && self.inbox_factory.dynamic_config().number_of_notifiers() == n
+    }
+
+    /// Which drones do not yet hold every port they must, by node identity; an error
+    /// when a port belongs to a process that must not hold it.
+    #[allow(clippy::type_complexity)]
+    fn identity_check(
+        &self,
+        shares: &[Option<PsFactory<Share>>],
+    ) -> Result<(Vec<usize>, Vec<Option<u128>>, Vec<Option<i32>>)> {
+        let n = self.topology.n();
+        let nodes = list_nodes(&self.cfg, true)?;
+        let mut node_of: Vec<Option<&NodeEntry>> = vec![None; n];
+        for e in nodes.iter().filter(|e| e.alive) {
+            if let Some(i) = drone_of_name(&e.name).filter(|&i| i < n) {
+                if let Some(prev) = node_of[i] {
+                    return Err(IoxError::Topology {
+                        run: self.run.clone(),
+                        detail: format!(
+                            "two processes claim to be drone {i}: pids {:?} and {:?}",
+                            prev.pid, e.pid
+                        ),
+                    });
+                }
+                node_of[i] = Some(e);
+            }
+        }
+        let drone_of = |id: u128| node_of.iter().position(|e| e.is_some_and(|e| e.id == id));
+        let owner_name = |id: u128| {
+            nodes.iter().find(|e| e.id == id).map_or_else(
+                || format!("node {id}"),
+                |e| format!("node {:?} (pid {:?})", e.name, e.pid),
+            )
+        };
+        let mut ready: Vec<bool> = node_of.iter().map(|e| e.is_some()).collect();
+        let is_own = |i: usize, id: u128| node_of[i].is_some_and(|e| e.id == id);
+
+        for (i, r) in ready.iter_mut().enumerate() {
+            let mut ok = false;
+            self.sensors[i].dynamic_config().list_subscribers(|d| {
+                ok |= is_own(i, d.node_id.value());
+                CallbackProgression::Continue
+            });
+            let mut cmd = false;
+            self.commands[i].dynamic_config().list_publishers(|d| {
+                cmd |= is_own(i, d.node_id.value());
+                CallbackProgression::Continue
+            });
+            *r &= ok && cmd;
+        }
+        // Share services: exactly the publisher's graph neighbours subscribe.
+        let mut subscribed = vec![Vec::<usize>::new(); n];
+        for (j, f) in shares.iter().enumerate() {
+            let Some(f) = f else {
+                ready[j] = false;
+                continue;
+            };
+            let mut own_pub = false;
+            f.dynamic_config().list_publishers(|d| {
+                own_pub |= is_own(j, d.node_id.value());
+                CallbackProgression::Continue
+            });
+            ready[j] &= own_pub;
+            let mut stranger = None;
+            f.dynamic_config().list_subscribers(|d| {
+                let id = d.node_id.value();
+                match drone_of(id) {
+                    Some(k) if self.topology.neighbours[j].binary_search(&k).is_ok() => {
+                        subscribed[k].push(j);
+                    }
+                    Some(k) => {
+                        stranger = Some(format!(
+                            "drone {k} subscribes to drone {j}'s share service {} but is not \
+                             its graph neighbour (neighbours of {j}: {:?})",
+                            self.names.share(j),
+                            self.topology.neighbours[j]
+                        ))
+                    }
+                    None => {
+                        stranger = Some(format!(
+                            "{} subscribes to drone {j}'s share service {} and is no drone of \
+                             this run",
+                            owner_name(id),
+                            self.names.share(j)
+                        ))
+                    }
+                }
+                CallbackProgression::Continue
+            });
+            if let Some(detail) = stranger {
+                return Err(IoxError::Topology {
+                    run: self.run.clone(),
+                    detail,
+                });
+            }
+        }
+        for (i, subs) in subscribed.iter_mut().enumerate() {
+            subs.sort_unstable();
+            ready[i] &= *subs == self.topology.neighbours[i];
+        }
+        let mut listens = vec![false; n];
+        self.wake_factory.dynamic_config().list_listeners(|d| {
+            if let Some(i) = drone_of(d.node_id.value()) {
+                listens[i] = true;
+            }
+            CallbackProgression::Continue
+        });
+        let mut notifies = vec![false; n];
+        self.inbox_factory.dynamic_config().list_notifiers(|d| {
+            if let Some(i) = drone_of(d.node_id.value()) {
+                notifies[i] = true;
+            }
+            CallbackProgression::Continue
+        });
+        let missing: Vec<usize> = (0..n)
+            .filter(|&i| !(ready[i] && listens[i] && notifies[i]))
+            .collect();
+        Ok((
+            missing,
+            node_of.iter().map(|e| e.map(|e| e.id)).collect(),
+            node_of.iter().map(|e| e.and_then(|e| e.pid)).collect(),
+        ))
+    }
+
+    /// Drain the inbox without blocking, remembering who announced what.
+    fn drain_inbox(&mut self) -> Result<(), TransportError> {
+        let n = self.topology.n();
+        let (mut sleepers, mut died) = (false, false);
+        let r = self.inbox.try_wait(|a| {
+            let id = a.id.as_value();
+            sleepers |= id < n;
+            died |= id == dead_event(n).as_value();
+        });
+        self.sleepers |= sleepers;
+        self.notifier_died |= died;
+        r.map(|_| ())
+            .map_err(|e| transport_err("draining the plant inbox", e))
+    }
+
+    /// Poll the command subscribers of the drones still missing at `tick`.
+    fn poll(
+        &mut self,
+        tick: u64,
+        missing: &mut Vec<usize>,
+        commands: &mut [Command],
+    ) -> Result<(), TransportError> {
+        let mut k = 0;
+        while k < missing.len() {
+            let i = missing[k];
+            let mut got = false;
+            loop {
+                match self.command_subs[i].receive() {
+                    Ok(Some(s)) => {
+                        // Select by tick stamp: a late answer of an earlier tick (a drone
+                        // once declared lost) is dropped, never taken as "the latest".
+                        if s.tick == tick && s.drone as usize == i {
+                            commands[i] = *s;
+                            got = true;
+                        }
+                    }
+                    Ok(None) => break,
+                    Err(e) => {
+                        return Err(transport_err(
+                            &format!("receiving the command of drone {i}"),
+                            e,
+                        ));
+                    }
+                }
+            }
+            if got {
+                self.received[i] = true;
+                missing.swap_remove(k);
+            } else {
+                k += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// Drones among `missing` whose process is gone: their node is dead (its stale
+    /// resources are cleaned, which fires the notifier-dead event) or no longer listed.
+    fn gone(&self, missing: &[usize]) -> Result<Vec<usize>, TransportError> {
+        let nodes = list_nodes(&self.cfg, true).map_err(|e| transport_err("listing nodes", e))?;
+        Ok(missing
+            .iter()
+            .copied()
+            .filter(|&i| match self.drone_nodes[i] {
+                Some(id) => !nodes.iter().any(|e| e.id == id && e.alive),
+                None => true,
+            })
+            .collect())
+    }
+
+    fn stop_frames(&mut self, tick: u64) {
+        for (i, p) in self.sensor_pubs.iter().enumerate() {
+            // A drone without a subscriber any more is gone already.
+            let _ = p.send_copy(SensorFrame::stop(tick, i as u32));
+        }
+        let _ = self.wake.notify();
+    }
+
+    /// Wait, bounded, until the drones in `which` have dropped their sensor
+    /// subscribers (they exit after a stop frame). Returns those still there.
+    fn wait_exit(&mut self, which: &[usize], bound: Duration) -> Vec<usize> {
+        let started = Instant::now();
+        loop {
+            let left: Vec<usize> = which
+                .iter()
+                .copied()
+                .filter(|&i| self.sensors[i].dynamic_config().number_of_subscribers() > 0)
+                .collect();
+            if left.is_empty() || started.elapsed() >= bound {
+                return left;
+            }
+            if let Ok(gone) = self.gone(&left)
+                && gone.len() == left.len()
+            {
+                return Vec::new();
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+}
+
+impl PlantLink for IoxPlantLink {
+    fn send_frames(&mut self, frames: &[SensorFrame]) -> Result<(), TransportError> {
+        if self.term.check_now_and_then(&self.node) {
+            return Err(TransportError::Terminated);
+        }
+        for f in frames {
+            let i = f.drone as usize;
+            match self.sensor_pubs[i].send_copy(*f) {
+                Ok(0) => self.unreachable[i] = true,
+                Ok(_) => {}
+                Err(e) => return Err(transport_err(&format!("sending the frame of drone {i}"), e)),
+            }
+            self.last_tick = f.tick;
+        }
+        // A drone that announced it blocks after this check re-polls its subscriber
+        // before blocking and finds the frame: the announcement and the frame cannot
+        // both be missed.
+        self.drain_inbox()?;
+        if std::mem::take(&mut self.sleepers) {
+            self.wake
+                .notify()
+                .map_err(|e| transport_err("waking the drones", e))?;
+        }
+        Ok(())
+    }
+
+    fn collect(
+        &mut self,
+        tick: u64,
+        alive: &[bool],
+        commands: &mut [Command],
+    ) -> Result<Vec<usize>, TransportError> {
+        let n = self.topology.n();
+        self.received.iter_mut().for_each(|r| *r = false);
+        let mut lost: Vec<usize> = (0..n)
+            .filter(|&i| alive[i] && self.unreachable[i])
+            .collect();
+        let mut missing: Vec<usize> = (0..n)
+            .filter(|&i| alive[i] && !self.unreachable[i])
+            .collect();
+        let mut backoff = Backoff::new(self.policy);
+        let mut announced = false;
+        let mut last_liveness = Instant::now();
+        loop {
+            self.poll(tick, &mut missing, commands)?;
+            if missing.is_empty() {
+                break;
+            }
+            if self.term.check_now_and_then(&self.node) {
+                return Err(TransportError::Terminated);
+            }
+            if backoff.step() != Phase::Sleep {
+                continue;
+            }
+            if !announced {
+                // Drones that answer after this see it and wake the plant; those that
+                // answered before are found by the poll right after.
+                announced = true;
+                self.wait_pub
+                    .send_copy(PlantWait { tick })
+                    .map_err(|e| transport_err("announcing the plant's wait", e))?;
+                continue;
+            }
+            let (mut sleepers, mut died) = (false, false);
+            let r = self.inbox.timed_wait(
+                |a| {
+                    let id = a.id.as_value();
+                    sleepers |= id < n;
+                    died |= id == dead_event(n).as_value();
+                },
+                self.policy.sleep_slice,
+            );
+            self.sleepers |= sleepers;
+            self.notifier_died |= died;
+            if let Err(e) = r {
+                // An interrupted wait is how a signal shows here.
+                if self.term.check(&self.node) {
+                    return Err(TransportError::Terminated);
+                }
+                return Err(transport_err("waiting on the plant inbox", e));
+            }
+            if std::mem::take(&mut self.notifier_died) || last_liveness.elapsed() >= LIVENESS_EVERY
+            {
+                last_liveness = Instant::now();
+                self.poll(tick, &mut missing, commands)?;
+                for i in self.gone(&missing)? {
+                    missing.retain(|&m| m != i);
+                    lost.push(i);
+                }
+            }
+            if backoff.elapsed() >= self.timeouts.answer {
+                // Alive but silent (frozen, or far too slow): the caller declares it lost.
+                lost.append(&mut missing);
+                break;
+            }
+        }
+        lost.sort_unstable();
+        Ok(lost)
+    }
+
+    fn finish(&mut self, tick: u64, alive: &[bool]) -> Result<(), TransportError> {
+        self.finished = true;
+        // Every drone still connected gets a stop frame, lost ones included, so a drone
+        // declared lost but still running exits too.
+        self.stop_frames(tick);
+        let which: Vec<usize> = (0..alive.len()).filter(|&i| alive[i]).collect();
+        let left = self.wait_exit(&which, self.timeouts.finish);
+        if left.is_empty() {
+            Ok(())
+        } else {
+            Err(TransportError::Timeout {
+                what: format!("drones {left:?} to exit after their stop frames"),
+                waited_ms: self.timeouts.finish.as_millis() as u64,
+            })
+        }
+    }
+}
+
+impl Drop for IoxPlantLink {
+    fn drop(&mut self) {
+        if !self.finished {
+            // The run ends early (an error, a termination request): tell the drones to
+            // stop cleanly instead of leaving them to notice the plant is gone.
+            let tick = self.last_tick.saturating_add(1);
+            self.stop_frames(tick);
+            let all: Vec<usize> = (0..self.topology.n()).collect();
+            let _ = self.wait_exit(&all, Duration::from_secs(1));
+        }
+    }
+}
