@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 
 use swarmshow::config::Scenario;
+use swarmshow::faults::Fault;
 use swarmshow::run::run_in_process;
 use swarmshow::transport::Layout;
 
@@ -59,11 +60,32 @@ enum Command {
         /// Print the summary as JSON instead of a table.
         #[arg(long)]
         json: bool,
+        /// Add a fault, e.g. `crash:drone=3,tick=1500` or
+        /// `link_drop:from=2,to=3,ticks=1000..2000,both`; repeatable.
+        #[arg(long = "fault", value_name = "KIND:K=V,...", value_parser = Fault::parse)]
+        faults: Vec<Fault>,
     },
 }
 
 fn load(path: &Path) -> Result<Scenario> {
     Ok(Scenario::load(path)?)
+}
+
+/// Apply command-line overrides and validate the result again.
+fn with_overrides(
+    mut scenario: Scenario,
+    seed: Option<u64>,
+    faults: Vec<Fault>,
+    origin: &Path,
+) -> Result<Scenario> {
+    if let Some(s) = seed {
+        scenario.simulation.seed = s;
+    }
+    scenario.faults.extend(faults);
+    scenario
+        .validate()
+        .with_context(|| format!("{} with the command-line options", origin.display()))?;
+    Ok(scenario)
 }
 
 fn default_out(scenario: &Scenario) -> PathBuf {
@@ -112,11 +134,9 @@ fn run(cli: Cli) -> Result<()> {
             layout,
             seed,
             json,
+            faults,
         } => {
-            let mut scenario = load(&config)?;
-            if let Some(s) = seed {
-                scenario.simulation.seed = s;
-            }
+            let scenario = with_overrides(load(&config)?, seed, faults, &config)?;
             let out = out.unwrap_or_else(|| default_out(&scenario));
             let summary = run_in_process(&scenario, None, layout, &out, true)
                 .with_context(|| format!("flying {}", config.display()))?;

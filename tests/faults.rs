@@ -1,0 +1,176 @@
+//! Contract: a scheduled fault is an input. A faulted flight is as reproducible as a
+//! clean one (same hash in the sequential and threads layouts; the process layout is
+//! checked in tests/processes.rs), lost drones are declared at their scheduled tick,
+//! the swarm stays safe under 30 % packet loss, and the loss of the only pinned drone
+//! is reported and behaves as config/faults/crash_pinned.toml documents.
+
+use std::path::{Path, PathBuf};
+
+use swarmshow::analysis::Summary;
+use swarmshow::config::Scenario;
+use swarmshow::faults::Fault;
+use swarmshow::log::{EventKind, RunLog, first_difference};
+use swarmshow::run::run_in_process;
+use swarmshow::transport::Layout;
+
+fn scenario(rel: &str) -> Scenario {
+    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).expect("valid scenario")
+}
+
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(name: &str) -> Self {
+        let p =
+            std::env::temp_dir().join(format!("swarmshow-faults-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        Self(p)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn fly(s: &Scenario, layout: Layout, dir: &TempDir) -> Summary {
+    run_in_process(s, None, layout, &dir.0, false).expect("flight completes")
+}
+
+fn same_in_both_layouts(mut s: Scenario, name: &str) -> Summary {
+    s.simulation.log_every = 1;
+    let (a, b) = (
+        TempDir::new(&format!("{name}-seq")),
+        TempDir::new(&format!("{name}-thr")),
+    );
+    let seq = fly(&s, Layout::Sequential, &a);
+    let thr = fly(&s, Layout::Threads, &b);
+    let la = RunLog::read(&a.0.join("log.bin")).expect("log");
+    let lb = RunLog::read(&b.0.join("log.bin")).expect("log");
+    if let Some((tick, drone)) = first_difference(&la, &lb) {
+        panic!("{name}: sequential and threads differ first at tick {tick}, drone {drone}");
+    }
+    assert_eq!(seq.hash, thr.hash, "{name}");
+    assert_eq!(seq.lost_drones, thr.lost_drones, "{name}");
+    seq
+}
+
+fn shortened(mut s: Scenario, seconds: f64) -> Scenario {
+    s.simulation.duration_s = Some(seconds);
+    s
+}
+
+#[test]
+fn crash_is_declared_at_its_tick_in_every_layout() {
+    let s = shortened(scenario("config/faults/crash_pinned.toml"), 10.0);
+    let summary = same_in_both_layouts(s, "crash");
+    assert_eq!(summary.lost_drones, vec![0]);
+    let lost: Vec<_> = summary
+        .events
+        .iter()
+        .filter(|e| e.kind == EventKind::DroneLost)
+        .collect();
+    assert_eq!(lost.len(), 1);
+    assert_eq!(lost[0].tick, 4000);
+    assert_eq!(lost[0].drone, Some(0));
+}
+
+#[test]
+fn link_drop_delay_and_packet_loss_are_layout_independent() {
+    for (file, name) in [
+        ("config/faults/dropped_link.toml", "drop"),
+        ("config/faults/delayed_link.toml", "delay"),
+        ("config/faults/packet_loss_30.toml", "loss"),
+    ] {
+        let s = shortened(scenario(file), 8.0);
+        let summary = same_in_both_layouts(s.clone(), name);
+        assert!(summary.lost_drones.is_empty(), "{name}");
+        // The fault really changed the flight: the clean scenario flies differently.
+        let mut clean = s;
+        clean.faults.clear();
+        let dir = TempDir::new(&format!("{name}-clean"));
+        assert_ne!(
+            fly(&clean, Layout::Sequential, &dir).hash,
+            summary.hash,
+            "{name} had no effect"
+        );
+    }
+}
+
+#[test]
+fn freeze_is_declared_lost_and_the_run_completes() {
+    let s = shortened(scenario("config/faults/freeze.toml"), 12.0);
+    let summary = same_in_both_layouts(s, "freeze");
+    assert_eq!(summary.lost_drones, vec![2]);
+    assert_eq!(summary.rs_violations, 0, "{summary}");
+    assert!(
+        summary
+            .events
+            .iter()
+            .any(|e| e.kind == EventKind::DroneLost && e.tick == 5000)
+    );
+}
+
+#[test]
+fn thirty_percent_packet_loss_keeps_sixteen_drones_in_formation() {
+    let base = scenario("config/paper.toml");
+    let mut s = base.with_generated_swarm(16).expect("16 drones fit");
+    // An open field: the generated 7.5 m wide grid would otherwise fly through the
+    // paper's obstacles, which is not what this test is about.
+    s.obstacles.clear();
+    s.simulation.duration_s = Some(20.0);
+    let dir_clean = TempDir::new("loss16-clean");
+    let clean = fly(&s, Layout::Sequential, &dir_clean);
+    s.faults = vec![Fault::PacketLoss {
+        p: 0.3,
+        from: None,
+        to: None,
+        both: false,
+        ticks: None,
+    }];
+    let dir = TempDir::new("loss16");
+    let lossy = fly(&s, Layout::Sequential, &dir);
+    assert_ne!(clean.hash, lossy.hash);
+    assert_eq!(lossy.rs_violations, 0, "{lossy}");
+    // Bound: measured RMS with 30 % loss stays within 10 % of the clean flight (plus
+    // 1 cm); `hold` replaces a lost share by the previous one, 2 ms older.
+    assert!(
+        lossy.rms_formation_error_m < 1.1 * clean.rms_formation_error_m + 0.01,
+        "lossy {} m vs clean {} m",
+        lossy.rms_formation_error_m,
+        clean.rms_formation_error_m
+    );
+}
+
+#[test]
+fn losing_the_only_pinned_drone_is_reported_and_the_rest_coast_together() {
+    let s = scenario("config/faults/crash_pinned.toml");
+    let dir = TempDir::new("pinned");
+    let summary = fly(&s, Layout::Sequential, &dir);
+    assert_eq!(summary.lost_drones, vec![0]);
+    let first = summary.connectivity.first().expect("initial point");
+    let last = summary.connectivity.last().expect("after the loss");
+    assert!(first.lambda_min > 0.0 && first.unpinned.is_empty());
+    assert!(
+        last.lambda_min.abs() < 1e-9,
+        "pinning lost: λ_min = {}",
+        last.lambda_min
+    );
+    assert_eq!(last.unpinned, vec![1, 2]);
+    assert!(
+        summary
+            .events
+            .iter()
+            .any(|e| e.kind == EventKind::GraphChange)
+    );
+    // As documented: 1 and 2 keep their relative formation but drift from the show.
+    let log = RunLog::read(&dir.0.join("log.bin")).expect("log");
+    let end = log.frames.last().expect("frames");
+    let p = |i: usize| nalgebra::Vector3::new(end.states[i][0], end.states[i][1], end.states[i][2]);
+    let off = |i: usize| nalgebra::Vector3::from(s.drones[i].offset);
+    // Relative slot error between 1 and 2: (P1 − P2) − (Δ2 − Δ1).
+    let relative = ((p(1) - p(2)) - (off(2) - off(1))).norm();
+    assert!(relative < 0.3, "relative formation error {relative} m");
+    assert!(summary.final_formation_error_m > 1.0, "{summary}");
+}
