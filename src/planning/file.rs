@@ -24,11 +24,11 @@ pub const FORMAT_VERSION: u32 = 1;
 /// How another program rebuilds P_0(t) from the JSON, word for word.
 pub const TIME_MAP_FORMULA: &str = "P_0(t) = P(u(t)) where P is the clamped B-spline of `degree` over \
 `knots` and `control_points` (de Boor / Cox-de Boor), u in [knots[degree], knots[len-degree-1]] = [0, u_max]. \
-With c = cruise_rate, Tr = ramp_s, Tc = cruise_s, T = duration_s = 2 Tr + Tc, w = pi / Tr, u_max = c (Tr + Tc): \
-t <= 0: u = 0; 0 < t < Tr: u = c/2 (t - sin(w t)/w); Tr <= t <= Tr + Tc: u = c Tr/2 + c (t - Tr); \
-Tr + Tc < t < T: u = u_max - c/2 (tau - sin(w tau)/w) with tau = T - t; t >= T: u = u_max. \
-Velocity = P'(u) du/dt, acceleration = P''(u) (du/dt)^2 + P'(u) d2u/dt2, with du/dt = c/2 (1 - cos(w t)) on the \
-first ramp, c on the cruise, c/2 (1 - cos(w tau)) on the last ramp, 0 outside [0, T].";
+u(t) is a chain of phases [t0, duration, u0, rate0, rate1]; for t <= 0: u = 0; for t >= duration_s: u = u_max; \
+otherwise take the last phase with t0 <= t, tau = t - t0, w = pi / duration, dr = rate1 - rate0: \
+u = u0 + rate0 tau + dr/2 (tau - sin(w tau)/w), du/dt = rate0 + dr/2 (1 - cos(w tau)), \
+d2u/dt2 = dr w/2 sin(w tau). Velocity = P'(u) du/dt, acceleration = P''(u) (du/dt)^2 + P'(u) d2u/dt2; \
+both are 0 outside [0, duration_s].";
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> PlanError + '_ {
     move |source| PlanError::Io {
@@ -118,11 +118,13 @@ impl Plan {
             "control_points": self.spline().control_points(),
             "duration_s": self.duration(),
             "time_map": {
-                "kind": "cosine_ramp",
+                "kind": "cosine_blend_phases",
                 "u_max": tm.u_max,
-                "cruise_rate": tm.cruise_rate,
-                "ramp_s": tm.ramp_s,
-                "cruise_s": tm.cruise_s,
+                "phases": tm
+                    .phases
+                    .iter()
+                    .map(|p| [p.t0, p.duration, p.u0, p.rate0, p.rate1])
+                    .collect::<Vec<_>>(),
                 "formula": TIME_MAP_FORMULA,
             },
             "waypoints": self.waypoints(),
@@ -260,29 +262,22 @@ mod tests {
         let knots: Vec<f64> = serde_json::from_value(j["knots"].clone()).unwrap();
         let ctrl: Vec<[f64; 3]> = serde_json::from_value(j["control_points"].clone()).unwrap();
         let tm = &j["time_map"];
-        let (c, tr, tc) = (
-            tm["cruise_rate"].as_f64().unwrap(),
-            tm["ramp_s"].as_f64().unwrap(),
-            tm["cruise_s"].as_f64().unwrap(),
-        );
+        let phases: Vec<[f64; 5]> = serde_json::from_value(tm["phases"].clone()).unwrap();
         let u_max = tm["u_max"].as_f64().unwrap();
         let total = j["duration_s"].as_f64().unwrap();
-        assert!((total - (2.0 * tr + tc)).abs() < 1e-12);
+        let last = phases.last().unwrap();
+        assert!((total - (last[0] + last[1])).abs() < 1e-12);
         // An independent rebuild from the documented formula: u(t), then Cox–de Boor.
         let u_of = |t: f64| {
-            let w = std::f64::consts::PI / tr;
             if t <= 0.0 {
-                0.0
-            } else if t < tr {
-                c / 2.0 * (t - (w * t).sin() / w)
-            } else if t <= tr + tc {
-                c * tr / 2.0 + c * (t - tr)
-            } else if t < total {
-                let tau = total - t;
-                u_max - c / 2.0 * (tau - (w * tau).sin() / w)
-            } else {
-                u_max
+                return 0.0;
             }
+            if t >= total {
+                return u_max;
+            }
+            let ph = phases.iter().rev().find(|p| p[0] <= t).unwrap();
+            let (tau, w, dr) = (t - ph[0], std::f64::consts::PI / ph[1], ph[4] - ph[3]);
+            ph[2] + ph[3] * tau + dr / 2.0 * (tau - (w * tau).sin() / w)
         };
         fn basis(i: usize, l: usize, u: f64, t: &[f64], last: bool) -> f64 {
             if l == 0 {

@@ -10,7 +10,8 @@
 //! 3. [`qlearning::QLearner`] trains and its greedy roll-out gives the cells
 //!    (`algorithm = "qlearning"`); a roll-out that misses the goal is an error carrying
 //!    the training statistics;
-//! 4. start point, cell centres, goal point; collinear points pruned;
+//! 4. start point, cell centres, goal point; collinear points pruned; segments longer
+//!    than [`smooth::MAX_SEGMENT_CELLS`] cells split evenly (points on the segments);
 //! 5. [`smooth::safe_spline`]: the B-spline over those control points, with points
 //!    inserted where it cuts a corner until its clearance is ≥ the margin;
 //! 6. [`timing::TimeMap`]: u(t) keeping |Ṗ_0| ≤ v_max and |P̈_0| ≤ a_max.
@@ -964,7 +965,8 @@ pub fn make_plan(
     points.push(goal_p);
     let points = smooth::dedupe(&points);
     let pruned = smooth::prune_collinear(&points);
-    let (spline, rounds) = smooth::safe_spline(&pruned, leader.degree, obstacles, cfg.margin_m)?;
+    let even = smooth::split_long(&pruned, smooth::MAX_SEGMENT_CELLS * grid.resolution());
+    let (spline, rounds) = smooth::safe_spline(&even, leader.degree, obstacles, cfg.margin_m)?;
     stats.waypoints_before_pruning = points.len();
     stats.waypoints_after_pruning = pruned.len();
     stats.control_points = spline.control_points().len();
