@@ -1,8 +1,17 @@
 //! Metrics of a flight: computed online by the plant loop for the summary, and from a
 //! run log by `swarmshow analyze`.
 
+pub mod compare;
+pub mod data;
+pub mod lyapunov;
 pub mod metrics;
+pub mod plot;
+pub mod report;
 pub mod summary;
 
+pub use compare::{Comparison, compare};
+pub use data::RunData;
 pub use metrics::FlightMetrics;
+pub use plot::plot_run;
+pub use report::{Analysis, AnalysisError, analyze};
 pub use summary::Summary;

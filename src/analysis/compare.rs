@@ -1,0 +1,393 @@
+//! `swarmshow compare`: the paper's Table 3 with measured columns (DESIGN.md §3,
+//! "Strategies", and its note on honest comparisons).
+//!
+//! One scenario is flown once per strategy — same plan, seed, wind and D(t) — each in
+//! its own thread and run directory, and every row is filled from that flight:
+//!
+//! - **model fidelity**: the plant the strategy flies (point mass or Euler 6-DOF);
+//! - **collisions**: the plant's every-tick R_s violations with obstacles and between
+//!   drones, minimum drone separation and obstacle clearance (`summary.json`);
+//! - **disturbance rejection**: RMS formation error |P̃| and attitude error |Θ̃| in the
+//!   hold, after the leader's path has ended, where the swarm hovers in open air and
+//!   only the wind and D(t) act (during the flight through the field, the repulsive
+//!   field's detours would count as "error" against the strategies that avoid).
+//!
+//! The verdicts are computed from those numbers by [`VerdictRules`], the same rules for
+//! every row:
+//!
+//! - *collision avoidance* — yes when the plant counted no entry into R_s at any tick;
+//! - *disturbance rejection* — yes when (1) the plant models the attitude disturbance
+//!   (the point-mass plant does not: a disturbance that is not simulated is not
+//!   rejected) and the scenario has one, (2) the attitude error left in the hold is at
+//!   most `attitude_residual_max` of what the uncompensated loop would show: with the
+//!   attitude law's static gain 1/(K1^Θ(1+K2^Θ)) from D to Θ̃, the residual
+//!   ρ = RMS|K1^Θ(1+K2^Θ) Θ̃| / RMS|D| is ≈ 1 without an observer and falls as D̂ learns
+//!   D, and (3) the hold RMS formation error is within `formation_tolerance_m`;
+//! - *suitability for a light show* — one step per yes among {high-fidelity model,
+//!   collision avoidance, disturbance rejection}: low, medium, high, very high (the
+//!   scale of the paper's last column).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::data::RunData;
+use super::report::{AnalysisError, Result, analyze_data, attitude_error, num};
+use crate::config::Scenario;
+use crate::control::strategy::Strategy;
+use crate::dynamics::Model;
+use crate::run::{plan_scenario, run_in_process};
+use crate::transport::Layout;
+
+/// The thresholds the verdicts apply, the same for every row.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct VerdictRules {
+    /// Largest hold RMS formation error that counts as holding the formation, m
+    /// (0.1: a show drone that wanders more than a decimetre from its slot blurs the
+    /// picture at a 2.5 m spacing).
+    pub formation_tolerance_m: f64,
+    /// Largest residual ρ = RMS|K1^Θ(1+K2^Θ) Θ̃| / RMS|D| in the hold that counts as
+    /// rejecting the attitude disturbance (0.5: at least half of its effect removed).
+    pub attitude_residual_max: f64,
+}
+
+impl Default for VerdictRules {
+    fn default() -> Self {
+        Self {
+            formation_tolerance_m: 0.1,
+            attitude_residual_max: 0.5,
+        }
+    }
+}
+
+/// A yes/no verdict with the numbers that earned it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verdict {
+    /// The verdict.
+    pub yes: bool,
+    /// Why, in numbers.
+    pub reason: String,
+}
+
+/// One measured row of Table 3.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    /// The strategy (config name).
+    pub strategy: Strategy,
+    /// The paper's row label.
+    pub label: String,
+    /// The plant flown: `high (Euler 6-DOF)` or `low (point mass)`.
+    pub model_fidelity: String,
+    /// Entries into R_s at any tick, obstacles and drones together.
+    pub rs_violations: u64,
+    /// Entries into an obstacle's R_s.
+    pub rs_violations_obstacles: u64,
+    /// Entries into R_s between two drones.
+    pub rs_violations_drones: u64,
+    /// Time with some pair inside R_s, s.
+    pub rs_violation_time_s: f64,
+    /// Minimum distance between two drones at any tick, m.
+    pub min_separation_m: f64,
+    /// Minimum obstacle clearance at any tick, m (null without obstacles).
+    pub min_obstacle_clearance_m: Option<f64>,
+    /// RMS formation error after the settling time, every tick, m.
+    pub rms_formation_error_m: f64,
+    /// RMS attitude error |Θ − Θ^d| after the settling time, rad (null for the point mass).
+    pub rms_attitude_error_rad: Option<f64>,
+    /// RMS formation error in the hold, m (null when the run has no hold).
+    pub hold_rms_formation_error_m: Option<f64>,
+    /// RMS attitude error in the hold, rad.
+    pub hold_rms_attitude_error_rad: Option<f64>,
+    /// Residual ρ of the attitude disturbance in the hold (see [`VerdictRules`]).
+    pub hold_attitude_residual: Option<f64>,
+    /// RMS |D − D̂| in the hold, rad/s² (strategies with the ESO).
+    pub hold_rms_eso_error: Option<f64>,
+    /// Collision avoidance verdict.
+    pub collision_avoidance: Verdict,
+    /// Disturbance rejection verdict.
+    pub disturbance_rejection: Verdict,
+    /// Suitability for a light show: low, medium, high or very high.
+    pub suitability: String,
+    /// Streaming state hash of the flight.
+    pub hash: String,
+    /// The flight's run directory.
+    pub run_dir: PathBuf,
+}
+
+/// The measured Table 3.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    /// Scenario name.
+    pub scenario: String,
+    /// Safety radius R_s, m.
+    pub r_s: f64,
+    /// Where the hold starts (end of the leader's path), s.
+    pub hold_from_s: f64,
+    /// Flight duration, s.
+    pub duration_s: f64,
+    /// The thresholds the verdicts applied.
+    pub rules: VerdictRules,
+    /// One row per strategy, in the order asked.
+    pub rows: Vec<Row>,
+}
+
+/// Fly `scenario` once with each of `strategies` (in parallel threads, sequential
+/// layout, each into `out_root/<strategy>/`) and measure Table 3 with the default
+/// [`VerdictRules`].
+pub fn compare(
+    scenario: &Scenario,
+    strategies: &[Strategy],
+    out_root: &Path,
+) -> Result<Comparison> {
+    compare_with(scenario, strategies, out_root, VerdictRules::default())
+}
+
+/// [`compare`] with explicit verdict thresholds.
+pub fn compare_with(
+    scenario: &Scenario,
+    strategies: &[Strategy],
+    out_root: &Path,
+    rules: VerdictRules,
+) -> Result<Comparison> {
+    if strategies.is_empty() {
+        return Err(AnalysisError::Invalid("no strategy to compare".into()));
+    }
+    for (k, s) in strategies.iter().enumerate() {
+        if strategies[..k].contains(s) {
+            return Err(AnalysisError::Invalid(format!(
+                "strategy {s} given twice: each needs its own run directory"
+            )));
+        }
+    }
+    // One plan for every row: the comparison is of the controllers, not the planner.
+    let plan = plan_scenario(scenario, false)?;
+    let flights: Vec<Result<RunData>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = strategies
+            .iter()
+            .map(|&strategy| {
+                let mut s = scenario.clone();
+                s.control.strategy = strategy;
+                let plan = plan.clone();
+                let dir = out_root.join(strategy.name());
+                scope.spawn(move || -> Result<RunData> {
+                    run_in_process(&s, Some(plan), Layout::Sequential, &dir, false).map_err(
+                        |source| AnalysisError::Run {
+                            strategy: strategy.name().to_string(),
+                            source,
+                        },
+                    )?;
+                    RunData::load(&dir)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .zip(strategies)
+            .map(|(h, s)| {
+                h.join().unwrap_or_else(|_| {
+                    Err(AnalysisError::Panicked {
+                        strategy: s.name().to_string(),
+                    })
+                })
+            })
+            .collect()
+    });
+    let mut rows = Vec::with_capacity(flights.len());
+    let mut first: Option<(f64, f64)> = None;
+    for flight in flights {
+        let data = flight?;
+        first.get_or_insert((data.path_end_s(), data.log.ticks as f64 * data.dt()));
+        rows.push(row(&data, &rules)?);
+    }
+    let (hold_from_s, duration_s) = first.unwrap_or_default();
+    Ok(Comparison {
+        scenario: scenario.name.clone(),
+        r_s: scenario.apf.r_s,
+        hold_from_s,
+        duration_s,
+        rules,
+        rows,
+    })
+}
+
+/// ρ = RMS|K1^Θ(1+K2^Θ) Θ̃| / RMS|D| over the hold frames of live drones.
+fn hold_residual(data: &RunData) -> Option<f64> {
+    let c = &data.scenario.control;
+    let gain: [f64; 3] = std::array::from_fn(|a| c.k1_att[a] * (1.0 + c.k2_att[a]));
+    let (mut equiv, mut dist, mut n) = (0.0, 0.0, 0u64);
+    for k in (0..data.frames().len()).filter(|&k| data.is_hold(k)) {
+        for i in data.live(k) {
+            let e = attitude_error(data, k, i);
+            let d = data.frames()[k].disturbance[i];
+            for a in 0..3 {
+                equiv += (gain[a] * e[a]).powi(2);
+                dist += d[a] * d[a];
+            }
+            n += 1;
+        }
+    }
+    (n > 0 && dist > 0.0).then(|| (equiv / dist).sqrt())
+}
+
+fn row(data: &RunData, rules: &VerdictRules) -> Result<Row> {
+    let strategy = data.scenario.control.strategy;
+    let every = data
+        .every_tick
+        .as_ref()
+        .ok_or_else(|| AnalysisError::Format {
+            path: data.source.join("summary.json").display().to_string(),
+            message: "missing: the flight did not finish".into(),
+        })?;
+    let a = analyze_data(data);
+    let six_dof = strategy.model() == Model::EulerSixDof;
+    let hold_formation = a.formation.overall_m.hold.rms;
+    let hold_attitude = a.attitude.as_ref().and_then(|s| s.overall_rad.hold.rms);
+    let residual = if six_dof { hold_residual(data) } else { None };
+    let hold_eso = a.eso.as_ref().and_then(|e| {
+        let sq: Option<f64> = e
+            .error
+            .iter()
+            .map(|w| w.hold.rms.map(|r| r * r))
+            .sum::<Option<f64>>();
+        sq.map(f64::sqrt)
+    });
+
+    let obstacles = every.obstacle_violations();
+    let drones = every.drone_violations();
+    let collision_avoidance = Verdict {
+        yes: every.rs_violations == 0,
+        reason: format!(
+            "{} entries into R_s = {} m ({obstacles} obstacle, {drones} drone)",
+            every.rs_violations, data.scenario.apf.r_s
+        ),
+    };
+    let disturbance_rejection = rejection(data, rules, hold_formation, residual);
+    let fidelity = if six_dof {
+        "high (Euler 6-DOF)"
+    } else {
+        "low (point mass)"
+    };
+    let score = usize::from(six_dof)
+        + usize::from(collision_avoidance.yes)
+        + usize::from(disturbance_rejection.yes);
+    Ok(Row {
+        strategy,
+        label: strategy.label().to_string(),
+        model_fidelity: fidelity.to_string(),
+        rs_violations: every.rs_violations,
+        rs_violations_obstacles: obstacles,
+        rs_violations_drones: drones,
+        rs_violation_time_s: every.rs_violation_ticks as f64 * data.dt(),
+        min_separation_m: every.min_separation_m,
+        min_obstacle_clearance_m: every.min_obstacle_clearance_m,
+        rms_formation_error_m: every.rms_formation_error_m,
+        rms_attitude_error_rad: a.attitude.as_ref().and_then(|s| s.overall_rad.settled.rms),
+        hold_rms_formation_error_m: hold_formation,
+        hold_rms_attitude_error_rad: hold_attitude,
+        hold_attitude_residual: residual,
+        hold_rms_eso_error: hold_eso,
+        collision_avoidance,
+        disturbance_rejection,
+        suitability: ["low", "medium", "high", "very high"][score].to_string(),
+        hash: a.run.hash,
+        run_dir: data.source.clone(),
+    })
+}
+
+fn rejection(
+    data: &RunData,
+    rules: &VerdictRules,
+    hold_formation: Option<f64>,
+    residual: Option<f64>,
+) -> Verdict {
+    let no = |reason: String| Verdict { yes: false, reason };
+    let d = &data.scenario.disturbance;
+    if data.scenario.control.strategy.model() != Model::EulerSixDof {
+        return no("the point-mass plant does not model the attitude disturbance".into());
+    }
+    if d.bias.iter().chain(&d.amplitude).all(|x| *x == 0.0) {
+        return no("untested: the scenario has no attitude disturbance".into());
+    }
+    let (Some(formation), Some(rho)) = (hold_formation, residual) else {
+        return no("untested: the run has no hold after the leader's path".into());
+    };
+    let f_ok = formation <= rules.formation_tolerance_m;
+    let r_ok = rho <= rules.attitude_residual_max;
+    Verdict {
+        yes: f_ok && r_ok,
+        reason: format!(
+            "hold: formation RMS {formation:.3} m {} {} m, attitude residual ρ = {rho:.2} {} {}",
+            if f_ok { "≤" } else { ">" },
+            rules.formation_tolerance_m,
+            if r_ok { "≤" } else { ">" },
+            rules.attitude_residual_max
+        ),
+    }
+}
+
+fn yes_no(v: &Verdict) -> &'static str {
+    if v.yes { "**yes**" } else { "no" }
+}
+
+impl Comparison {
+    /// The table as Markdown, for the README: one row per strategy, then the rules.
+    pub fn to_markdown(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "Scenario `{}`: R_s = {} m; hold (leader stopped) from {:.2} s to {:.2} s.\n",
+            self.scenario, self.r_s, self.hold_from_s, self.duration_s
+        );
+        s.push_str(
+            "| Strategy | Model fidelity | R_s violations (obstacle / drone) | Min clearance (m) \
+             | Min separation (m) | Collision avoidance | RMS formation error, settled / hold (m) \
+             | RMS attitude error, settled / hold (rad) | Residual ρ (hold) | Disturbance rejection \
+             | Suitability |\n",
+        );
+        s.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+        for r in &self.rows {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} ({} / {}) | {} | {:.3} | {} | {:.3} / {} | {} / {} | {} | {} | {} |",
+                r.label,
+                r.model_fidelity,
+                r.rs_violations,
+                r.rs_violations_obstacles,
+                r.rs_violations_drones,
+                num(r.min_obstacle_clearance_m, 3),
+                r.min_separation_m,
+                yes_no(&r.collision_avoidance),
+                r.rms_formation_error_m,
+                num(r.hold_rms_formation_error_m, 3),
+                num(r.rms_attitude_error_rad, 4),
+                num(r.hold_rms_attitude_error_rad, 4),
+                num(r.hold_attitude_residual, 2),
+                yes_no(&r.disturbance_rejection),
+                r.suitability,
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\nVerdicts, the same rules for every row: collision avoidance = no entry into R_s \
+             at any tick; disturbance rejection = the plant models D(t), the hold RMS formation \
+             error is ≤ {} m and the residual ρ = RMS|K1^Θ(1+K2^Θ)Θ̃| / RMS|D| in the hold is ≤ {} \
+             (ρ ≈ 1 means the attitude loop feels the whole disturbance); suitability = one step \
+             per yes among {{6-DOF model, avoidance, rejection}}.",
+            self.rules.formation_tolerance_m, self.rules.attitude_residual_max
+        );
+        for r in &self.rows {
+            let _ = writeln!(
+                s,
+                "- {}: avoidance — {}; rejection — {}.",
+                r.strategy, r.collision_avoidance.reason, r.disturbance_rejection.reason
+            );
+        }
+        s
+    }
+
+    /// Pretty JSON: the scenario, the rules and one object per strategy.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+}

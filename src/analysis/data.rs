@@ -1,0 +1,259 @@
+//! A run directory loaded for analysis: the log, the scenario it was flown with, the
+//! leader's plan, and the plant's every-tick metrics from `summary.json` (DESIGN.md §8).
+//!
+//! The desired trajectory of drone i is rebuilt exactly as the drones and the plant
+//! compute it (DESIGN.md §3): P_i^d(t) = P_0(t) − Δ_i0 and Ṗ_i^d(t) = Ṗ_0(t), with P_0
+//! sampled from the plan at t = tick · dt. Frames are the ticks the log recorded
+//! (every `log_every` ticks); the plant's `summary.json` holds the metrics it computed
+//! over every tick, which the analysis shows beside the frame-based ones.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::report::{AnalysisError, Result};
+use crate::Vec3;
+use crate::config::{Scenario, v3};
+use crate::log::{Event, EventKind, LogFrame, RunLog};
+use crate::planning::{PathSample, Plan};
+
+/// The plant's own metrics over every tick, read from `summary.json`.
+///
+/// Only the fields the analysis uses are read, so a summary written by a newer version
+/// with more fields still loads.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct EveryTick {
+    /// Minimum distance between two drone centres, m.
+    pub min_separation_m: f64,
+    /// The pair `[i, j]` at the minimum separation.
+    pub min_separation_pair: [u32; 2],
+    /// Time of the minimum separation, s.
+    pub min_separation_t_s: f64,
+    /// Minimum signed clearance to an obstacle surface, m (absent without obstacles).
+    pub min_obstacle_clearance_m: Option<f64>,
+    /// Entries into d ≤ R_s, drone–drone and drone–obstacle together.
+    pub rs_violations: u64,
+    /// Ticks with at least one pair within R_s.
+    pub rs_violation_ticks: u64,
+    /// RMS formation error of live drones after `settle_s`, m.
+    pub rms_formation_error_m: f64,
+    /// Every event of the run.
+    #[serde(default)]
+    pub events: Vec<Event>,
+}
+
+impl EveryTick {
+    /// Entries into R_s between two drones (proximity events of that kind).
+    pub fn drone_violations(&self) -> u64 {
+        self.count(EventKind::DroneProximity)
+    }
+
+    /// Entries into R_s of an obstacle surface.
+    pub fn obstacle_violations(&self) -> u64 {
+        self.count(EventKind::ObstacleProximity)
+    }
+
+    fn count(&self, kind: EventKind) -> u64 {
+        self.events.iter().filter(|e| e.kind == kind).count() as u64
+    }
+}
+
+/// A flight ready for analysis: the log with the scenario and plan that produced it.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    /// Where it came from (the run directory, or a name for an in-memory log).
+    pub source: PathBuf,
+    /// The scenario exactly as flown (from the log header).
+    pub scenario: Scenario,
+    /// The leader's path.
+    pub plan: Plan,
+    /// The log.
+    pub log: RunLog,
+    /// The plant's every-tick metrics, when `summary.json` is there.
+    pub every_tick: Option<EveryTick>,
+    leader: Vec<PathSample>,
+    offsets: Vec<Vec3>,
+}
+
+impl RunData {
+    /// Load `log.bin`, `plan.bin` and (when present) `summary.json` of a run directory.
+    /// The scenario is the one stored in the log header, i.e. exactly what was flown.
+    pub fn load(run_dir: &Path) -> Result<Self> {
+        let log_path = run_dir.join("log.bin");
+        let log = RunLog::read(&log_path)?;
+        let origin = format!("{} (header)", log_path.display());
+        let scenario = Scenario::from_toml(&log.header.scenario_toml, &origin)?;
+        let plan = Plan::load(run_dir.join("plan.bin"))?;
+        let summary_path = run_dir.join("summary.json");
+        let every_tick = match std::fs::read_to_string(&summary_path) {
+            Ok(text) => Some(
+                serde_json::from_str(&text).map_err(|e| AnalysisError::Format {
+                    path: summary_path.display().to_string(),
+                    message: format!("not a run summary: {e}"),
+                })?,
+            ),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(reason) => {
+                return Err(AnalysisError::Io {
+                    path: summary_path.display().to_string(),
+                    reason,
+                });
+            }
+        };
+        Self::new(run_dir, scenario, plan, log, every_tick)
+    }
+
+    /// Assemble a flight from its parts, checking that the log fits the scenario:
+    /// at least one frame, and every frame carrying one entry per drone. `source`
+    /// names it in errors.
+    pub fn new(
+        source: &Path,
+        scenario: Scenario,
+        plan: Plan,
+        log: RunLog,
+        every_tick: Option<EveryTick>,
+    ) -> Result<Self> {
+        let shown = || source.join("log.bin").display().to_string();
+        let n = scenario.n();
+        if log.frames.is_empty() {
+            return Err(AnalysisError::Format {
+                path: shown(),
+                message: "the log holds no frame".into(),
+            });
+        }
+        if log.header.drones as usize != n {
+            return Err(AnalysisError::Format {
+                path: shown(),
+                message: format!(
+                    "the header says {} drones, its scenario has {n}",
+                    log.header.drones
+                ),
+            });
+        }
+        if !(log.header.dt.is_finite() && log.header.dt > 0.0) {
+            return Err(AnalysisError::Format {
+                path: shown(),
+                message: format!("control period dt = {} s in the header", log.header.dt),
+            });
+        }
+        for f in &log.frames {
+            let lens = [
+                f.states.len(),
+                f.commands.len(),
+                f.alive.len(),
+                f.disturbance.len(),
+            ];
+            if lens.iter().any(|&l| l != n) {
+                return Err(AnalysisError::Format {
+                    path: shown(),
+                    message: format!(
+                        "frame of tick {}: {lens:?} states/commands/liveness/disturbances \
+                         for {n} drones",
+                        f.tick
+                    ),
+                });
+            }
+        }
+        let dt = log.header.dt;
+        let leader = log
+            .frames
+            .iter()
+            .map(|f| plan.sample(f.tick as f64 * dt))
+            .collect();
+        let offsets = scenario.drones.iter().map(|d| v3(d.offset)).collect();
+        Ok(Self {
+            source: source.to_path_buf(),
+            scenario,
+            plan,
+            log,
+            every_tick,
+            leader,
+            offsets,
+        })
+    }
+
+    /// Number of drones N.
+    pub fn n(&self) -> usize {
+        self.offsets.len()
+    }
+
+    /// Control period dt, s.
+    pub fn dt(&self) -> f64 {
+        self.log.header.dt
+    }
+
+    /// The recorded frames, in tick order.
+    pub fn frames(&self) -> &[LogFrame] {
+        &self.log.frames
+    }
+
+    /// Simulation time of frame `k`, s.
+    pub fn time(&self, k: usize) -> f64 {
+        self.log.frames[k].tick as f64 * self.dt()
+    }
+
+    /// The first tick counted as settled: the plant's rule, round(settle_s / dt).
+    pub fn settle_tick(&self) -> u64 {
+        (self.scenario.simulation.settle_s / self.dt()).round() as u64
+    }
+
+    /// Whether frame `k` is after the settling time.
+    pub fn is_settled(&self, k: usize) -> bool {
+        self.log.frames[k].tick >= self.settle_tick()
+    }
+
+    /// Time the leader's path ends, s; the hold (hover) phase follows.
+    pub fn path_end_s(&self) -> f64 {
+        self.plan.duration()
+    }
+
+    /// Whether frame `k` is in the hold phase, after the leader's path has ended.
+    pub fn is_hold(&self, k: usize) -> bool {
+        self.time(k) >= self.path_end_s()
+    }
+
+    /// The leader P_0, Ṗ_0, P̈_0 at frame `k`.
+    pub fn leader(&self, k: usize) -> PathSample {
+        self.leader[k]
+    }
+
+    /// The slot P_i^d = P_0 − Δ_i0 of drone `i` at frame `k`, m.
+    pub fn desired_position(&self, k: usize, i: usize) -> Vec3 {
+        self.leader[k].p - self.offsets[i]
+    }
+
+    /// Position P_i of drone `i` at frame `k`, m.
+    pub fn position(&self, k: usize, i: usize) -> Vec3 {
+        part(&self.log.frames[k].states[i], 0)
+    }
+
+    /// Tracking errors (P̃_i, Ṽ_i) = (P_i − P_i^d, V_i − Ṗ_i^d) of drone `i` at frame `k`.
+    pub fn tracking_error(&self, k: usize, i: usize) -> (Vec3, Vec3) {
+        let s = &self.log.frames[k].states[i];
+        (
+            part(s, 0) - self.desired_position(k, i),
+            part(s, 1) - self.leader[k].v,
+        )
+    }
+
+    /// Euler angles Θ_i and rates Ω_i of drone `i` at frame `k`, rad and rad/s.
+    pub fn attitude(&self, k: usize, i: usize) -> (Vec3, Vec3) {
+        let s = &self.log.frames[k].states[i];
+        (part(s, 2), part(s, 3))
+    }
+
+    /// Whether drone `i` is alive at frame `k`.
+    pub fn alive(&self, k: usize, i: usize) -> bool {
+        self.log.frames[k].alive[i]
+    }
+
+    /// Live drones at frame `k`, in id order.
+    pub fn live(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+        (0..self.n()).filter(move |&i| self.alive(k, i))
+    }
+}
+
+/// Component `k` (0 = P, 1 = V, 2 = Θ, 3 = Ω) of a 12-state vector.
+fn part(s: &[f64; 12], k: usize) -> Vec3 {
+    Vec3::new(s[3 * k], s[3 * k + 1], s[3 * k + 2])
+}
