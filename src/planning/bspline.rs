@@ -268,6 +268,34 @@ fn derivative_points(t: &[f64], p: usize, k: usize, c: &[Vec3]) -> [Vec3; MAX_DE
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// Property "clamped and C^{l−1}": for random control points and every degree,
+        /// the curve starts at the first and ends at the last control point, and P and
+        /// its derivatives up to order l−1 (at most 2) do not jump at the interior knots.
+        #[test]
+        fn ends_and_continuity_hold_for_random_splines(
+            degree in MIN_DEGREE..=MAX_DEGREE,
+            pts in proptest::collection::vec(proptest::array::uniform3(-10.0f64..10.0), 6..14),
+        ) {
+            let s = BSpline::clamped_uniform(pts.clone(), degree).unwrap();
+            let (first, last) = (Vec3::from(pts[0]), Vec3::from(pts[pts.len() - 1]));
+            prop_assert!((s.eval(s.u_min()) - first).norm() < 1e-12);
+            prop_assert!((s.eval(s.u_max()) - last).norm() < 1e-12);
+            let eps = 1e-9;
+            for &k in &s.knots()[degree + 1..s.knots().len() - degree - 1] {
+                let (a, b) = (s.eval_derivs(k - eps), s.eval_derivs(k + eps));
+                prop_assert!((a.p - b.p).norm() < 1e-6);
+                prop_assert!((a.d1 - b.d1).norm() < 1e-5, "P' jumps at {k}");
+                if degree >= 3 {
+                    prop_assert!((a.d2 - b.d2).norm() < 1e-4, "P'' jumps at {k}");
+                }
+            }
+        }
+    }
 
     fn zigzag() -> BSpline {
         let pts = vec![

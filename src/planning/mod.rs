@@ -16,13 +16,29 @@
 //!    inserted where it cuts a corner until its clearance is ≥ the margin;
 //! 6. [`timing::TimeMap`]: u(t) keeping |Ṗ_0| ≤ v_max and |P̈_0| ≤ a_max.
 //!
-//! On ζ: with the paper's ζ = 0.8 and a step cost, the return of a path is dominated by
-//! its first few steps (the goal reward is worth 0.8^n after n steps), so the optimum of
-//! the discounted problem is not the shortest path: it saves cost early and pays it
-//! late, where it is discounted. `zeta = 1` (undiscounted; the task is episodic, so the
-//! return is R_goal − c·length) makes the optimum the shortest path, and
-//! `q_init = "optimistic"` makes it learnable in a few hundred episodes. The paper's
-//! values stay the defaults; [`PlannerStats`] states the ratio to A* either way.
+//! On ζ, α and the Q-table start (measured with `planning::bench`, release build;
+//! numbers in the `planner` docs of the scenarios and in the project README):
+//!
+//! - With the paper's ζ = 0.8 and a step cost the goal reward is worth 0.8^n after n
+//!   steps, so the optimum of the discounted problem saves step cost early and pays it
+//!   late instead of taking the shortest path: solved exactly by value iteration
+//!   ([`qlearning::QLearner::solve_exactly`]), its greedy path is 1.158 × the A* length
+//!   on `config/city.toml` (1.253 × with a 0.5 m margin). No number of episodes brings
+//!   ζ = 0.8 to the 1.05 target there; ζ = 0.99 gives 1.004 and ζ = 1 (undiscounted;
+//!   the task is episodic, so the return is R_goal − c·length) the shortest path itself.
+//! - From a zero Q-table with α = 0.1, ζ = 0.8 the greedy roll-out does not reach the
+//!   goal on the paper's map after 3 000 or 30 000 episodes (the exploring agent does);
+//!   on the city map the exploring agent never reaches it in 3 000 episodes.
+//! - `q_init = "optimistic"` (an upper bound of the optimal value from the obstacle-free
+//!   geometry, which leaves the optimum unchanged) keeps the paper's α and ζ and reaches
+//!   the A* length on the paper's map from the first episode.
+//! - The grid is deterministic, so α = 1 is exact; with ζ = 1 and the optimistic start
+//!   the greedy path on the city map settles on the A* optimum (ratio 1.0000) after
+//!   ≈ 37 700 episodes for five seeds, where with α = 0.1 the greedy roll-out still
+//!   misses the goal after 100 000 episodes.
+//!
+//! The paper's values stay the defaults; [`PlannerStats`] states the ratio to A* on
+//! every run.
 
 pub mod astar;
 pub mod bspline;
@@ -208,10 +224,11 @@ pub struct PlannerConfig {
     /// Step cap per episode and for the greedy roll-out (2000).
     #[serde(default = "d::max_steps")]
     pub max_steps: u64,
-    /// Learning rate α, (0, 1] (0.1, Table 2).
+    /// Learning rate α, (0, 1] (0.1, Table 2). The grid is deterministic, so 1 is exact.
     #[serde(default = "d::alpha")]
     pub alpha: f64,
-    /// Discount factor ζ, [0, 1] (0.8, Table 2). 1 makes the optimum the shortest path.
+    /// Discount factor ζ, [0, 1] (0.8, Table 2). 1 makes the optimum the shortest path;
+    /// below 1 it is not (module docs).
     #[serde(default = "d::zeta")]
     pub zeta: f64,
     /// Exploration rate of the first episode ε_0, [0, 1] (1.0).
@@ -232,7 +249,7 @@ pub struct PlannerConfig {
     /// Obstacle or out-of-airspace penalty R_obs, ≥ 0 (100.0).
     #[serde(default = "d::obstacle_penalty")]
     pub obstacle_penalty: f64,
-    /// Initial Q-table: `"zero"` or `"optimistic"` ("zero").
+    /// Initial Q-table: `"zero"` or `"optimistic"` ("zero"; the paper does not say).
     #[serde(default = "d::q_init")]
     pub q_init: QInit,
     /// Exploration seed; `None` uses the scenario seed (None).

@@ -12,7 +12,6 @@
 
 use super::grid::{ACTIONS, Grid, action_length};
 use super::{PlanError, PlannerConfig, QInit, Result};
-use crate::Vec3;
 use crate::rng::{KeyedRng, Purpose};
 
 /// Largest Q-table the planner allocates, bytes (256 MiB ≈ 1.29 million cells).
@@ -300,11 +299,6 @@ impl<'g> QLearner<'g> {
         }
         max_sweeps
     }
-}
-
-/// The centre-to-centre polyline of a cell path, m.
-pub fn cell_centers(grid: &Grid, cells: &[usize]) -> Vec<Vec3> {
-    cells.iter().map(|&c| grid.center(c)).collect()
 }
 
 #[cfg(test)]

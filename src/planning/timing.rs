@@ -387,6 +387,27 @@ fn span_maxima(spline: &BSpline) -> Vec<(f64, f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+
+        /// Property "the limits hold": for random cubic splines and limits, the fitted
+        /// map is consistent, starts and ends at rest, and |Ṗ| ≤ v_max and |P̈| ≤ a_max on
+        /// 20 000 samples.
+        #[test]
+        fn limits_hold_for_random_splines(
+            pts in proptest::collection::vec(proptest::array::uniform3(-20.0f64..20.0), 4..12),
+            v in 0.3f64..6.0, a in 0.2f64..4.0,
+        ) {
+            let s = BSpline::clamped_uniform(pts, 3).unwrap();
+            let m = TimeMap::fit(&s, v, a).unwrap();
+            prop_assert!(m.check().is_ok(), "{:?}", m.check());
+            let end = m.eval(m.duration());
+            prop_assert!((end.u - m.u_max).abs() < 1e-9 && end.u_dot == 0.0);
+            limits_hold(&s, &m, v, a);
+        }
+    }
 
     fn spline() -> BSpline {
         let pts = vec![
