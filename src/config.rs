@@ -498,11 +498,15 @@ impl Scenario {
             ticks,
             self.simulation.comm_delay_ticks,
         )?;
+        let plan_field = |e: crate::planning::PlanError| match e {
+            crate::planning::PlanError::Invalid { field, message } => Invalid::new(field, message),
+            other => Invalid::new("planner", other.to_string()),
+        };
         crate::planning::validate_leader(&self.leader, self.planner.is_some())
-            .map_err(|e| Invalid::new("leader", e.to_string()))?;
+            .map_err(plan_field)?;
         if let Some(p) = &self.planner {
             crate::planning::validate_planner(p, &self.obstacles, &self.airspace)
-                .map_err(|e| Invalid::new("planner", e.to_string()))?;
+                .map_err(plan_field)?;
         }
         Ok(())
     }
