@@ -25,7 +25,7 @@ use std::fmt;
 use serde::Serialize;
 
 use super::data::RunData;
-use super::report::{attitude_error, num};
+use super::report::attitude_error;
 use crate::Vec3;
 use crate::config::v3;
 use crate::control::apf::RepulsiveField;
@@ -247,12 +247,12 @@ impl fmt::Display for LyapunovStats {
             match t {
                 Some(t) => writeln!(
                     f,
-                    "  {name:<22} {:>10.4e} {:>10.4e} {:>10.4e} {:>8.2} {:>10} {:>12} {:>9}",
-                    t.initial,
-                    t.max,
-                    t.last,
+                    "  {name:<22} {:>10} {:>10} {:>10} {:>8.2} {:>10} {:>12} {:>9}",
+                    sci(t.initial),
+                    sci(t.max),
+                    sci(t.last),
                     t.max_t_s,
-                    num(t.settled_mean.map(|m| (m * 1e4).round() / 1e4), 4),
+                    t.settled_mean.map_or_else(|| "-".to_string(), sci),
                     format!("{}/{}", t.rises, t.intervals),
                     if t.non_increasing { "yes" } else { "no" }
                 )?,
@@ -260,6 +260,16 @@ impl fmt::Display for LyapunovStats {
             }
         }
         Ok(())
+    }
+}
+
+/// A value in 4 significant digits, scientific when far from 1 (a Lyapunov term
+/// spans decades).
+fn sci(v: f64) -> String {
+    if v == 0.0 || (1e-3..1e4).contains(&v.abs()) {
+        format!("{v:.4}")
+    } else {
+        format!("{v:.3e}")
     }
 }
 

@@ -801,3 +801,39 @@ impl fmt::Display for Analysis {
         write!(f, "{}", self.lyapunov)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn accumulator_rms_max_and_windows() {
+        let mut w = WinAcc::default();
+        // 3, 4 before settling; 1 settled; 2 settled and in the hold.
+        for (x, settled, hold) in [
+            (3.0, false, false),
+            (4.0, false, false),
+            (1.0, true, false),
+            (2.0, true, true),
+        ] {
+            w.add(x, settled, hold);
+        }
+        let s = w.windows();
+        assert!((s.whole.rms.unwrap() - (30.0f64 / 4.0).sqrt()).abs() < 1e-12);
+        assert_eq!(s.whole.max, Some(4.0));
+        assert!((s.settled.rms.unwrap() - 2.5f64.sqrt()).abs() < 1e-12);
+        assert_eq!((s.settled.max, s.settled.samples), (Some(2.0), 2));
+        assert_eq!((s.hold.rms, s.hold.samples), (Some(2.0), 1));
+        assert_eq!(Acc::default().stat().rms, None, "no samples, no number");
+    }
+
+    #[test]
+    fn a_diverged_sample_shows_as_nan() {
+        let mut a = Acc::default();
+        for x in [1.0, f64::NAN, 2.0] {
+            a.add(x);
+        }
+        let s = a.stat();
+        assert!(s.rms.unwrap().is_nan() && s.max.unwrap().is_nan());
+    }
+}
