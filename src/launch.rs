@@ -227,7 +227,7 @@ pub fn run_plant_process(opts: &PlantProcessOptions) -> Result<(Summary, PlantSt
     let mut link = IoxPlantLink::create(
         &opts.run_id,
         Topology::of(&scenario),
-        WaitPolicy::default(),
+        WaitPolicy::from_env(),
         opts.timeouts,
     )?;
     let startup = link.wait_for_drones()?;
@@ -348,7 +348,7 @@ pub fn run_drone_process(opts: &DroneProcessOptions) -> Result<DroneExit> {
         &opts.run_id,
         &topology,
         opts.drone,
-        WaitPolicy::default(),
+        WaitPolicy::from_env(),
         opts.startup_timeout,
     )?;
     Ok(drone_loop(&mut node, &mut link)?)

@@ -14,18 +14,20 @@
 //! | `swarmshow/R/share/i`        | pub/sub  | drone i          | graph neighbours of i   |
 //! | `swarmshow/R/command/i`      | pub/sub  | drone i          | plant                   |
 //! | `swarmshow/R/plant_wait`     | pub/sub  | plant            | every drone             |
+//! | `swarmshow/R/drone_sleep`    | pub/sub  | every drone      | plant                   |
 //! | `swarmshow/R/drone_wake`     | event    | plant            | every drone             |
 //! | `swarmshow/R/plant_inbox`    | event    | every drone      | plant                   |
 //!
 //! Waiting is adaptive and bounded: a waiter polls its subscribers, spins briefly, then
 //! yields, and only then blocks on an event in slices of a few milliseconds, polling the
 //! subscribers again after every slice, so a lost wake-up costs one slice and never a
-//! hang. Events are sent only to a side that said it is about to block: a drone that
-//! blocks for a frame first notifies `plant_inbox` with its id, and the plant wakes the
-//! drones after its next frames; a plant that blocks for commands first publishes a
-//! [`PlantWait`] sample, and a drone that finds one for the tick it just answered
-//! notifies `plant_inbox`. In the steady state (everyone answers within the yield phase)
-//! a tick costs no system call for events at all.
+//! hang. Events are sent only to a side that said it is about to block, and saying so
+//! is a shared-memory sample, not a system call: a drone that blocks for a frame first
+//! publishes a [`DroneSleep`], and the plant, finding one after its next frames,
+//! notifies `drone_wake`; a plant that blocks for commands first publishes a
+//! [`PlantWait`], and a drone that finds one for the tick it just answered notifies
+//! `plant_inbox`. In the steady state (everyone answers within the yield phase) a tick
+//! costs no system call for events at all.
 //!
 //! Startup barrier: the plant checks, through iceoryx2's own listing of ports and nodes,
 //! that every drone holds its ports — and that the subscribers of each share service
@@ -207,6 +209,20 @@ pub struct PlantWait {
     pub tick: u64,
 }
 
+/// A drone tells the plant it is about to block waiting for the frame of `tick`: the
+/// plant must notify `drone_wake` after sending it.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[repr(C)]
+#[type_name("swarmshow::iox::DroneSleep")]
+pub struct DroneSleep {
+    /// The tick of the awaited frame.
+    pub tick: u64,
+    /// The sleeping drone.
+    pub drone: u32,
+    /// Padding, always zero.
+    pub _pad: u32,
+}
+
 /// How a waiter spends its time before blocking (DESIGN.md §6: spin briefly, then
 /// `yield_now`, then bounded blocking waits that fall back to polling).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -214,7 +230,10 @@ pub struct WaitPolicy {
     /// Busy polls with a spin hint before yielding (20). Spinning collapses once
     /// processes outnumber cores, so this stays short.
     pub spins: u32,
-    /// How long to poll with `yield_now` before blocking (1 ms).
+    /// How long to poll with `yield_now` before blocking (50 µs). Longer yields win only
+    /// while processes do not outnumber cores: measured on 2 cores with 16 and 64
+    /// drones, every drone yielding up to 1 ms burns N × 1 ms of CPU per tick, and the
+    /// ticks got slower than blocking after a short yield.
     pub yield_for: Duration,
     /// One bounded blocking wait on an event; the subscribers are polled after each
     /// (2 ms, inside DESIGN.md's 1–5 ms).
@@ -228,6 +247,30 @@ impl Default for WaitPolicy {
             yield_for: Duration::from_millis(1),
             sleep_slice: Duration::from_millis(2),
         }
+    }
+}
+
+impl WaitPolicy {
+    /// The default policy, with each field overridable for tuning by an environment
+    /// variable: `SWARMSHOW_IOX_SPINS`, `SWARMSHOW_IOX_YIELD_US`,
+    /// `SWARMSHOW_IOX_SLICE_US` (the slice is kept within 1–5 ms).
+    pub fn from_env() -> Self {
+        let var = |name: &str| {
+            std::env::var(name)
+                .ok()
+                .and_then(|v| v.trim().parse::<u64>().ok())
+        };
+        let mut p = Self::default();
+        if let Some(v) = var("SWARMSHOW_IOX_SPINS") {
+            p.spins = u32::try_from(v).unwrap_or(u32::MAX);
+        }
+        if let Some(v) = var("SWARMSHOW_IOX_YIELD_US") {
+            p.yield_for = Duration::from_micros(v);
+        }
+        if let Some(v) = var("SWARMSHOW_IOX_SLICE_US") {
+            p.sleep_slice = Duration::from_micros(v.clamp(1_000, 5_000));
+        }
+        p
     }
 }
 
@@ -245,6 +288,7 @@ struct Backoff {
     policy: WaitPolicy,
     started: Instant,
     spins: u32,
+    yield_until: Option<Instant>,
 }
 
 impl Backoff {
@@ -253,6 +297,7 @@ impl Backoff {
             policy,
             started: Instant::now(),
             spins: 0,
+            yield_until: None,
         }
     }
 
@@ -263,7 +308,10 @@ impl Backoff {
             self.spins += 1;
             std::hint::spin_loop();
             Phase::Spin
-        } else if self.started.elapsed() < self.policy.yield_for {
+        } else if match self.yield_until {
+            Some(t) => Instant::now() < t,
+            None => self.started.elapsed() < self.policy.yield_for,
+        } {
             std::thread::yield_now();
             Phase::Yield
         } else {
@@ -273,6 +321,12 @@ impl Backoff {
 
     fn elapsed(&self) -> Duration {
         self.started.elapsed()
+    }
+
+    /// After a wake-up: yield again for a while before blocking once more (answers
+    /// tend to come in bursts), keeping the total elapsed time.
+    fn rearm(&mut self) {
+        self.yield_until = Some(Instant::now() + self.policy.yield_for);
     }
 }
 
@@ -362,6 +416,9 @@ impl Names {
     fn plant_wait(&self) -> String {
         format!("swarmshow/{}/plant_wait", self.run)
     }
+    fn drone_sleep(&self) -> String {
+        format!("swarmshow/{}/drone_sleep", self.run)
+    }
     fn drone_wake(&self) -> String {
         format!("swarmshow/{}/drone_wake", self.run)
     }
@@ -378,16 +435,14 @@ pub fn drone_node_name(i: usize) -> String {
 /// Node name of the plant.
 pub const PLANT_NODE_NAME: &str = "plant";
 
-/// Event ids on `plant_inbox`: `i` = drone i is about to block for a frame,
-/// `N + i` = drone i answered while the plant waits, `2N` = a notifier died.
-fn sleeping_event(i: usize) -> EventId {
+/// Event ids on `plant_inbox`: `i` = drone i answered while the plant waits,
+/// `N` = a notifier died (iceoryx2's notifier-dead event, fired by the cleanup of a
+/// dead drone's node).
+fn answered_event(i: usize) -> EventId {
     EventId::new(i)
 }
-fn answered_event(n: usize, i: usize) -> EventId {
-    EventId::new(n + i)
-}
 fn dead_event(n: usize) -> EventId {
-    EventId::new(2 * n)
+    EventId::new(n)
 }
 
 type PsFactory<T> = ps_factory::PortFactory<ipc::Service, T, ()>;
@@ -862,7 +917,16 @@ fn open_drone_wake(node: &Node<ipc::Service>, names: &Names, n: usize) -> Result
 }
 
 fn open_plant_inbox(node: &Node<ipc::Service>, names: &Names, n: usize) -> Result<EvFactory> {
-    open_event(node, &names.plant_inbox(), n, 1, 2 * n, Some(dead_event(n)))
+    open_event(node, &names.plant_inbox(), n, 1, n, Some(dead_event(n)))
+}
+
+/// One sample per drone connection is enough: a drone announces again every slice.
+fn drone_sleep_limits(n: usize) -> PsLimits {
+    PsLimits {
+        publishers: n,
+        subscribers: 1,
+        buffer: 2,
+    }
 }
 
 #[cfg(test)]

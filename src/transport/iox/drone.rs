@@ -8,11 +8,11 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 
 use super::{
-    Backoff, EvFactory, IoxError, IpcListener, IpcNotifier, Names, PLANT_NODE_NAME, Phase,
-    PlantWait, PsFactory, Pub, Result, Sub, Termination, Topology, WaitPolicy, answered_event,
-    command_limits, create_node, drone_node_name, list_nodes, open_drone_wake, open_plant_inbox,
-    open_pubsub, plant_wait_limits, port_err, run_config, sensor_limits, share_limits,
-    sleeping_event, transport_err,
+    Backoff, DroneSleep, EvFactory, IoxError, IpcListener, IpcNotifier, Names, PLANT_NODE_NAME,
+    Phase, PlantWait, PsFactory, Pub, Result, Sub, Termination, Topology, WaitPolicy,
+    answered_event, command_limits, create_node, drone_node_name, drone_sleep_limits, list_nodes,
+    open_drone_wake, open_plant_inbox, open_pubsub, plant_wait_limits, port_err, run_config,
+    sensor_limits, share_limits, transport_err,
 };
 use crate::msg::{Command, SensorFrame, Share};
 use crate::transport::{DroneLink, TransportError};
@@ -61,7 +61,6 @@ impl PlantWatch {
 pub struct IoxDroneLink {
     run: String,
     id: usize,
-    n: usize,
     cfg: iceoryx2::config::Config,
     sensor_factory: PsFactory<SensorFrame>,
     sensor: Sub<SensorFrame>,
@@ -73,6 +72,8 @@ pub struct IoxDroneLink {
     command_pub: Pub<Command>,
     _wait_factory: PsFactory<PlantWait>,
     plant_wait: Sub<PlantWait>,
+    _sleep_factory: PsFactory<DroneSleep>,
+    sleep_pub: Pub<DroneSleep>,
     _wake_factory: EvFactory,
     wake: IpcListener,
     _inbox_factory: EvFactory,
@@ -85,6 +86,10 @@ pub struct IoxDroneLink {
     last_plant_search: Option<Instant>,
     created: Instant,
     term: Termination,
+    /// Blocking waits entered and plant wake-ups sent (printed on drop when
+    /// `SWARMSHOW_IOX_STATS` is set).
+    sleeps: u64,
+    plant_wakes: u64,
     // Declared last: dropped after every port created from it.
     node: Node<ipc::Service>,
 }
@@ -175,6 +180,12 @@ impl IoxDroneLink {
             .create()
             .map_err(|e| port_err(&sname, "the subscriber", e))?;
 
+        let sname = names.drone_sleep();
+        let sleep_factory = open_pubsub::<DroneSleep>(&node, &sname, drone_sleep_limits(n))?;
+        let sleep_pub = sleep_factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| port_err(&sname, "the publisher", e))?;
         let wake_factory = open_drone_wake(&node, &names, n)?;
         let wake = wake_factory
             .listener_builder()
@@ -183,7 +194,7 @@ impl IoxDroneLink {
         let inbox_factory = open_plant_inbox(&node, &names, n)?;
         let inbox = inbox_factory
             .notifier_builder()
-            .default_event_id(sleeping_event(id))
+            .default_event_id(answered_event(id))
             .create()
             .map_err(|e| port_err(&names.plant_inbox(), "the notifier", e))?;
         // A hint for the plant's startup barrier; it polls the ports anyway.
@@ -192,7 +203,6 @@ impl IoxDroneLink {
         Ok(Self {
             run: run_id.to_string(),
             id,
-            n,
             cfg,
             sensor_factory,
             sensor,
@@ -204,6 +214,8 @@ impl IoxDroneLink {
             command_pub,
             _wait_factory: wait_factory,
             plant_wait,
+            _sleep_factory: sleep_factory,
+            sleep_pub,
             _wake_factory: wake_factory,
             wake,
             _inbox_factory: inbox_factory,
@@ -215,6 +227,8 @@ impl IoxDroneLink {
             last_plant_search: None,
             created: Instant::now(),
             term,
+            sleeps: 0,
+            plant_wakes: 0,
             node,
         })
     }
@@ -300,6 +314,17 @@ impl IoxDroneLink {
     }
 }
 
+impl Drop for IoxDroneLink {
+    fn drop(&mut self) {
+        if std::env::var_os("SWARMSHOW_IOX_STATS").is_some() {
+            eprintln!(
+                "drone {}: {} frames, {} blocking waits, {} plant wake-ups sent",
+                self.id, self.next_tick, self.sleeps, self.plant_wakes
+            );
+        }
+    }
+}
+
 impl DroneLink for IoxDroneLink {
     fn recv_frame(&mut self) -> Result<SensorFrame, TransportError> {
         let mut backoff = Backoff::new(self.policy);
@@ -315,10 +340,15 @@ impl DroneLink for IoxDroneLink {
             }
             // About to block: tell the plant first, then look once more, so a frame sent
             // before the plant saw the announcement is not slept through.
-            let _ = self.inbox.notify();
+            let _ = self.sleep_pub.send_copy(DroneSleep {
+                tick: self.next_tick,
+                drone: self.id as u32,
+                _pad: 0,
+            });
             if let Some(f) = self.poll_frame()? {
                 return Ok(f);
             }
+            self.sleeps += 1;
             if let Err(e) = self.wake.timed_wait(|_| {}, self.policy.sleep_slice) {
                 if self.term.check(&self.node) {
                     return Err(TransportError::Terminated);
@@ -369,9 +399,8 @@ impl DroneLink for IoxDroneLink {
                 newest = Some(s.tick);
             }
             if newest == Some(command.tick) {
-                let _ = self
-                    .inbox
-                    .notify_with_custom_event_id(answered_event(self.n, self.id));
+                self.plant_wakes += 1;
+                let _ = self.inbox.notify();
             }
         }
         Ok(())

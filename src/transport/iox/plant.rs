@@ -6,11 +6,11 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 
 use super::{
-    Backoff, EvFactory, IoxError, IpcListener, IpcNotifier, Names, NodeEntry, PLANT_NODE_NAME,
-    Phase, PlantTimeouts, PlantWait, PsFactory, Pub, Result, Sub, Termination, Topology,
-    WaitPolicy, command_limits, create_node, dead_event, drone_of_name, list_nodes,
-    open_drone_wake, open_plant_inbox, open_pubsub, plant_wait_limits, port_err, run_config,
-    sensor_limits, service_name, transport_err,
+    Backoff, DroneSleep, EvFactory, IoxError, IpcListener, IpcNotifier, Names, NodeEntry,
+    PLANT_NODE_NAME, Phase, PlantTimeouts, PlantWait, PsFactory, Pub, Result, Sub, Termination,
+    Topology, WaitPolicy, command_limits, create_node, dead_event, drone_of_name,
+    drone_sleep_limits, list_nodes, open_drone_wake, open_plant_inbox, open_pubsub,
+    plant_wait_limits, port_err, run_config, sensor_limits, service_name, transport_err,
 };
 use crate::msg::{Command, SensorFrame, Share};
 use crate::transport::{PlantLink, TransportError};
@@ -34,6 +34,8 @@ pub struct IoxPlantLink {
     command_subs: Vec<Sub<Command>>,
     _wait_factory: PsFactory<PlantWait>,
     wait_pub: Pub<PlantWait>,
+    sleep_factory: PsFactory<DroneSleep>,
+    sleep_sub: Sub<DroneSleep>,
     wake_factory: EvFactory,
     wake: IpcNotifier,
     inbox_factory: EvFactory,
@@ -51,8 +53,12 @@ pub struct IoxPlantLink {
     notifier_died: bool,
     term: Termination,
     finished: bool,
-    /// The frames of this tick were sent (a stop after a crash must not repeat them).
+    /// Tick of the last frames sent.
     last_tick: u64,
+    /// Blocking waits entered while collecting, and wake-ups sent (for tuning: printed
+    /// on drop when `SWARMSHOW_IOX_STATS` is set).
+    sleeps: u64,
+    wakes: u64,
     // Declared last: dropped after every port created from it.
     node: Node<ipc::Service>,
 }
@@ -135,6 +141,12 @@ impl IoxPlantLink {
             .publisher_builder()
             .create()
             .map_err(|e| port_err(&name, "the publisher", e))?;
+        let name = names.drone_sleep();
+        let sleep_factory = open_pubsub::<DroneSleep>(&node, &name, drone_sleep_limits(n))?;
+        let sleep_sub = sleep_factory
+            .subscriber_builder()
+            .create()
+            .map_err(|e| port_err(&name, "the subscriber", e))?;
         let wake_factory = open_drone_wake(&node, &names, n)?;
         let wake = wake_factory
             .notifier_builder()
@@ -156,6 +168,8 @@ impl IoxPlantLink {
             command_subs,
             _wait_factory: wait_factory,
             wait_pub,
+            sleep_factory,
+            sleep_sub,
             wake_factory,
             wake,
             inbox_factory,
@@ -170,6 +184,8 @@ impl IoxPlantLink {
             term,
             finished: false,
             last_tick: 0,
+            sleeps: 0,
+            wakes: 0,
             topology,
             node,
         })
@@ -212,6 +228,9 @@ impl IoxPlantLink {
                 let (missing, nodes, pids) = self.identity_check(&shares)?;
                 if missing.is_empty() {
                     self.drone_nodes = nodes;
+                    // The drones have been blocking for frame 0 and their announcements
+                    // were drained here: wake them all with it.
+                    self.sleepers = true;
                     return Ok(Startup {
                         waited: started.elapsed(),
                         drone_pids: pids,
@@ -243,6 +262,7 @@ impl IoxPlantLink {
                         && d.number_of_subscribers() == self.topology.neighbours[i].len()
                 })
         }) && self.wake_factory.dynamic_config().number_of_listeners() == n
+            && self.sleep_factory.dynamic_config().number_of_publishers() == n
             && self.inbox_factory.dynamic_config().number_of_notifiers() == n
     }
 
@@ -367,19 +387,15 @@ impl IoxPlantLink {
         ))
     }
 
-    /// Drain the inbox without blocking, remembering who announced what.
-    fn drain_inbox(&mut self) -> Result<(), TransportError> {
-        let n = self.topology.n();
-        let (mut sleepers, mut died) = (false, false);
-        let r = self.inbox.try_wait(|a| {
-            let id = a.id.as_value();
-            sleepers |= id < n;
-            died |= id == dead_event(n).as_value();
-        });
-        self.sleepers |= sleepers;
-        self.notifier_died |= died;
-        r.map(|_| ())
-            .map_err(|e| transport_err("draining the plant inbox", e))
+    /// Whether a drone announced it blocks for a frame since the last look.
+    fn drain_sleepers(&mut self) -> Result<(), TransportError> {
+        loop {
+            match self.sleep_sub.receive() {
+                Ok(Some(_)) => self.sleepers = true,
+                Ok(None) => return Ok(()),
+                Err(e) => return Err(transport_err("receiving sleep announcements", e)),
+            }
+        }
     }
 
     /// Poll the command subscribers of the drones still missing at `tick`.
@@ -484,8 +500,9 @@ impl PlantLink for IoxPlantLink {
         // A drone that announced it blocks after this check re-polls its subscriber
         // before blocking and finds the frame: the announcement and the frame cannot
         // both be missed.
-        self.drain_inbox()?;
+        self.drain_sleepers()?;
         if std::mem::take(&mut self.sleepers) {
+            self.wakes += 1;
             self.wake
                 .notify()
                 .map_err(|e| transport_err("waking the drones", e))?;
@@ -530,17 +547,15 @@ impl PlantLink for IoxPlantLink {
                     .map_err(|e| transport_err("announcing the plant's wait", e))?;
                 continue;
             }
-            let (mut sleepers, mut died) = (false, false);
-            let r = self.inbox.timed_wait(
-                |a| {
-                    let id = a.id.as_value();
-                    sleepers |= id < n;
-                    died |= id == dead_event(n).as_value();
-                },
-                self.policy.sleep_slice,
-            );
-            self.sleepers |= sleepers;
+            self.sleeps += 1;
+            let mut died = false;
+            let r = self
+                .inbox
+                .timed_wait(|a| died |= a.id == dead_event(n), self.policy.sleep_slice);
             self.notifier_died |= died;
+            if matches!(r, Ok(k) if k > 0) {
+                backoff.rearm();
+            }
             if let Err(e) = r {
                 // An interrupted wait is how a signal shows here.
                 if self.term.check(&self.node) {
@@ -587,13 +602,11 @@ impl PlantLink for IoxPlantLink {
 
 impl Drop for IoxPlantLink {
     fn drop(&mut self) {
-        if !self.finished {
-            // The run ends early (an error, a termination request): tell the drones to
-            // stop cleanly instead of leaving them to notice the plant is gone.
-            let tick = self.last_tick.saturating_add(1);
-            self.stop_frames(tick);
-            let all: Vec<usize> = (0..self.topology.n()).collect();
-            let _ = self.wait_exit(&all, Duration::from_secs(1));
+        if std::env::var_os("SWARMSHOW_IOX_STATS").is_some() {
+            eprintln!(
+                "plant: {} ticks, {} blocking waits, {} wake-ups sent",
+                self.last_tick, self.sleeps, self.wakes
+            );
         }
     }
 }

@@ -1,0 +1,258 @@
+//! Shared helpers of the multi-process tests: unique run ids, scratch directories, the
+//! sibling binaries, a watchdog that turns a hang into a failure (and kills the run's
+//! processes by PID), and the check that a run left nothing in /dev/shm or the
+//! iceoryx2 root. The leftover check reads the directories itself rather than trusting
+//! the library's own cleanup code.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Child;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use swarmshow::config::Scenario;
+
+/// A run id unique to this test process and call: `t<pid>-<n>-<tag>`.
+pub fn run_id(tag: &str) -> String {
+    static N: AtomicU32 = AtomicU32::new(0);
+    let tag: String = tag
+        .chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .take(16)
+        .collect::<String>();
+    format!(
+        "t{}-{}-{tag}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// A fresh scratch directory for one test (removed first if it exists).
+pub fn scratch(run_id: &str) -> PathBuf {
+    let p = std::env::temp_dir().join("swarmshow-tests").join(run_id);
+    let _ = std::fs::remove_dir_all(&p);
+    std::fs::create_dir_all(&p).expect("create a scratch directory");
+    p
+}
+
+/// The directory holding the package's binaries.
+pub fn bin_dir() -> PathBuf {
+    Path::new(env!("CARGO_BIN_EXE_swarmshow-plant"))
+        .parent()
+        .expect("binaries live in a directory")
+        .to_path_buf()
+}
+
+/// `swarmshow-plant`.
+pub fn plant_exe() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_swarmshow-plant"))
+}
+
+/// `swarmshow-drone`.
+pub fn drone_exe() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_swarmshow-drone"))
+}
+
+/// `swarmshow`.
+pub fn swarmshow_exe() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_swarmshow"))
+}
+
+/// The repository root.
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A short test scenario: 4 drones on a path graph, `ticks` ticks, every tick logged,
+/// wind gusts on (so the keyed randomness is exercised), no obstacles.
+pub fn tiny_toml(ticks: u64) -> String {
+    format!(
+        r#"name = "tiny"
+[simulation]
+dt = 0.002
+duration_s = {duration}
+log_every = 1
+settle_s = 0.1
+
+[graph]
+edges = [{{ a = 0, b = 1 }}, {{ a = 1, b = 2 }}, {{ a = 2, b = 3 }}]
+pinning = [1.0, 0.0, 0.0, 1.0]
+
+[[drones]]
+offset = [0.0, -2.5, 0.0]
+[[drones]]
+offset = [0.0, 2.5, 0.0]
+[[drones]]
+offset = [2.5, 0.0, 0.0]
+[[drones]]
+offset = [-2.5, 0.0, 0.0]
+
+[airspace]
+min = [-30.0, -30.0, 0.0]
+max = [60.0, 30.0, 15.0]
+
+[leader]
+waypoints = [[2.0, 0.0, 5.0], [14.0, 0.0, 5.0], [26.0, 0.0, 5.0]]
+
+[disturbance]
+bias = [2.0, -1.5, 0.2]
+amplitude = [1.0, 1.0, 0.1]
+
+[wind]
+gust_sigma = [0.1, 0.1, 0.02]
+"#,
+        duration = ticks as f64 * 0.002
+    )
+}
+
+/// [`tiny_toml`] parsed.
+pub fn tiny(ticks: u64) -> Scenario {
+    Scenario::from_toml(&tiny_toml(ticks), "tiny test scenario")
+        .expect("the tiny scenario is valid")
+}
+
+/// Run `body` on its own thread; if it has not finished within `deadline`, kill every
+/// process of `run_id` by PID, remove the run's shared memory, and fail the test
+/// instead of hanging.
+pub fn watchdog<T: Send + 'static>(
+    run_id: &str,
+    deadline: Duration,
+    body: impl FnOnce() -> T + Send + 'static,
+) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    let handle = std::thread::spawn(move || {
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(body));
+        let _ = tx.send(());
+        r
+    });
+    match rx.recv_timeout(deadline) {
+        Ok(()) => match handle.join() {
+            Ok(Ok(v)) => v,
+            Ok(Err(panic)) | Err(panic) => std::panic::resume_unwind(panic),
+        },
+        Err(_) => {
+            let pids = run_pids(run_id);
+            for &p in &pids {
+                // SAFETY: kill(2) on processes whose command line carries this test's
+                // unique run id: only processes this test started.
+                unsafe {
+                    libc::kill(p, libc::SIGKILL);
+                }
+            }
+            std::thread::sleep(Duration::from_millis(100));
+            let _ = swarmshow::launch::cleanup_run(run_id);
+            panic!("watchdog: run {run_id} still going after {deadline:?}; killed pids {pids:?}");
+        }
+    }
+}
+
+/// PIDs of the live processes whose command line holds `--run <run_id>` (or runs this
+/// run's launcher, which carries it in its environment): only this test's processes,
+/// since the id is unique.
+pub fn run_pids(run_id: &str) -> Vec<i32> {
+    let mut out = Vec::new();
+    let Ok(dir) = std::fs::read_dir("/proc") else {
+        return out;
+    };
+    for e in dir.flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) else {
+            continue;
+        };
+        if pid == std::process::id() as i32 {
+            continue;
+        }
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
+        let ours = args
+            .windows(2)
+            .any(|w| w[0] == b"--run" && w[1] == run_id.as_bytes());
+        let launcher = std::fs::read(e.path().join("environ")).is_ok_and(|env| {
+            env.split(|&b| b == 0)
+                .any(|v| v == format!("SWARMSHOW_TEST_LAUNCH_RUN={run_id}").as_bytes())
+        });
+        if (ours || launcher) && !is_zombie(pid) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+fn is_zombie(pid: i32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|s| {
+            s.rsplit(')')
+                .next()
+                .map(|r| r.trim_start().starts_with('Z'))
+        })
+        .unwrap_or(true)
+}
+
+/// The iceoryx2 prefix of a run, spelled out here so the check does not depend on the
+/// code under test.
+pub fn prefix(run_id: &str) -> String {
+    format!("swarmshow_{run_id}_")
+}
+
+/// Every file or shared-memory object with the run's prefix in /dev/shm or anywhere
+/// under the iceoryx2 root (/tmp/iceoryx2).
+pub fn leftovers(run_id: &str) -> Vec<PathBuf> {
+    let p = prefix(run_id);
+    let mut out = Vec::new();
+    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let path = e.path();
+            if e.file_name().to_string_lossy().contains(&p) {
+                out.push(path.clone());
+            }
+            if d != Path::new("/dev/shm") && path.is_dir() {
+                stack.push(path);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Fail when the run left anything in /dev/shm or the iceoryx2 root.
+pub fn assert_no_leftovers(run_id: &str) {
+    let left = leftovers(run_id);
+    assert!(
+        left.is_empty(),
+        "run {run_id} left shared memory behind: {left:?}"
+    );
+}
+
+/// Wait for a child, bounded; kill it and fail on timeout.
+pub fn wait_child(child: &mut Child, what: &str, bound: Duration) -> std::process::ExitStatus {
+    let started = Instant::now();
+    loop {
+        if let Ok(Some(status)) = child.try_wait() {
+            return status;
+        }
+        if started.elapsed() >= bound {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{what} still running after {bound:?}; killed it");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Poll `cond` every few milliseconds until it holds or `bound` passes.
+pub fn wait_until(what: &str, bound: Duration, mut cond: impl FnMut() -> bool) {
+    let started = Instant::now();
+    while !cond() {
+        assert!(
+            started.elapsed() < bound,
+            "timed out after {bound:?} waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}

@@ -1,0 +1,529 @@
+//! Contract of the process layout (DESIGN.md §5, §6; issue 4): real `swarmshow-plant`
+//! and `swarmshow-drone` processes over real iceoryx2 shared memory fly bit for bit
+//! the flight of the threads and sequential layouts (processes == threads ==
+//! sequential, and process run A == process run B); a drone holds subscribers only for
+//! its graph neighbours' share services, as iceoryx2's own listing shows; a dead plant
+//! makes every drone exit within a second with a clear message; SIGINT to the
+//! launcher stops every process; `scripts/launch.sh` flies the same flight; and no run
+//! leaves anything in /dev/shm or the iceoryx2 root. Every test has its own run id and
+//! a watchdog that kills its processes and fails instead of hanging.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use swarmshow::analysis::Summary;
+use swarmshow::config::Scenario;
+use swarmshow::launch::{LaunchOptions, launch, prepare_run_dir};
+use swarmshow::log::{RunLog, first_difference};
+use swarmshow::transport::Layout;
+use swarmshow::transport::iox;
+
+use common::*;
+
+/// Fly `scenario` with `launch` in `layout` into `dir`.
+fn fly(scenario: &Scenario, layout: Layout, dir: &Path, run: &str) -> Summary {
+    let mut o = LaunchOptions::new(scenario.clone());
+    o.layout = layout;
+    o.out = Some(dir.to_path_buf());
+    o.run_id = Some(run.to_string());
+    o.bin_dir = Some(bin_dir());
+    o.timeout = Some(Duration::from_secs(240));
+    match launch(&o) {
+        Ok(r) => {
+            assert!(
+                r.leftovers.is_empty(),
+                "leftovers after {layout:?}: {:?}",
+                r.leftovers
+            );
+            if layout == Layout::Processes {
+                assert_eq!(r.processes.len(), scenario.n() + 1);
+                assert!(r.processes.iter().all(|p| p.success()), "{:?}", r.processes);
+            }
+            r.summary
+        }
+        Err(e) => panic!("{layout:?} run {run} failed: {e}"),
+    }
+}
+
+/// Assert two runs have the same hash; on a mismatch name the first differing tick
+/// and drone from their logs (written with log_every = 1).
+fn assert_same_flight(a: (&str, &Path, &Summary), b: (&str, &Path, &Summary)) {
+    if a.2.hash == b.2.hash {
+        assert_eq!(a.2.ticks, b.2.ticks);
+        return;
+    }
+    let la = RunLog::read(&a.1.join("log.bin")).expect("read log a");
+    let lb = RunLog::read(&b.1.join("log.bin")).expect("read log b");
+    match first_difference(&la, &lb) {
+        Some((tick, drone)) => panic!(
+            "{} hash {} != {} hash {}: first difference at tick {tick}, drone {drone}",
+            a.0, a.2.hash, b.0, b.2.hash
+        ),
+        None => panic!(
+            "{} hash {} != {} hash {}, but the recorded frames agree",
+            a.0, a.2.hash, b.0, b.2.hash
+        ),
+    }
+}
+
+/// Sequential, threads and two process runs of `scenario` all fly the same flight.
+fn all_layouts_agree(scenario: Scenario, tag: &str) {
+    let run = run_id(tag);
+    let base = scratch(&run);
+    let run2 = run.clone();
+    watchdog(&run, Duration::from_secs(300), move || {
+        let dir = |name: &str| base.join(name);
+        let seq = fly(&scenario, Layout::Sequential, &dir("sequential"), &run2);
+        let thr = fly(&scenario, Layout::Threads, &dir("threads"), &run2);
+        let p1 = fly(&scenario, Layout::Processes, &dir("processes-a"), &run2);
+        assert_no_leftovers(&run2);
+        let p2 = fly(&scenario, Layout::Processes, &dir("processes-b"), &run2);
+        assert_no_leftovers(&run2);
+        assert_eq!(p1.layout, "processes");
+        let d = |n: &str| dir(n);
+        assert_same_flight(
+            ("sequential", &d("sequential"), &seq),
+            ("threads", &d("threads"), &thr),
+        );
+        assert_same_flight(
+            ("sequential", &d("sequential"), &seq),
+            ("processes", &d("processes-a"), &p1),
+        );
+        assert_same_flight(
+            ("processes run A", &d("processes-a"), &p1),
+            ("processes run B", &d("processes-b"), &p2),
+        );
+        let _ = std::fs::remove_dir_all(&base);
+    });
+}
+
+#[test]
+fn paper_scenario_flies_the_same_in_every_layout() {
+    let mut s = Scenario::load(&repo().join("config/paper.toml")).expect("config/paper.toml");
+    s.simulation.log_every = 1;
+    all_layouts_agree(s, "paper");
+}
+
+#[test]
+fn sixteen_generated_drones_fly_the_same_in_every_layout() {
+    let s = tiny(300)
+        .with_generated_swarm(16)
+        .expect("16 generated drones");
+    assert_eq!(s.n(), 16);
+    all_layouts_agree(s, "n16");
+}
+
+/// A child process whose stderr is collected by a thread.
+struct Proc {
+    name: String,
+    child: Child,
+    stderr: Option<JoinHandle<Vec<String>>>,
+}
+
+impl Proc {
+    fn spawn(name: &str, exe: &Path, args: &[&str]) -> Self {
+        let mut child = Command::new(exe)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("start {name}: {e}"));
+        let err = child.stderr.take().expect("piped stderr");
+        let stderr = Some(std::thread::spawn(move || {
+            BufReader::new(err).lines().map_while(|l| l.ok()).collect()
+        }));
+        Self {
+            name: name.to_string(),
+            child,
+            stderr,
+        }
+    }
+
+    fn wait(&mut self, bound: Duration) -> (std::process::ExitStatus, Vec<String>) {
+        let status = wait_child(&mut self.child, &self.name, bound);
+        let lines = self
+            .stderr
+            .take()
+            .and_then(|h| h.join().ok())
+            .unwrap_or_default();
+        (status, lines)
+    }
+}
+
+fn spawn_drone(run: &str, i: usize, dir: &Path) -> Proc {
+    let i_s = i.to_string();
+    let dir_s = dir.to_str().expect("utf-8 path");
+    Proc::spawn(
+        &format!("drone {i}"),
+        &drone_exe(),
+        &[
+            "--run",
+            run,
+            "--drone",
+            &i_s,
+            "--dir",
+            dir_s,
+            "--startup-timeout-ms",
+            "60000",
+        ],
+    )
+}
+
+fn spawn_plant(run: &str, dir: &Path, extra: &[&str]) -> Proc {
+    let dir_s = dir.to_str().expect("utf-8 path");
+    let mut args = vec!["--run", run, "--dir", dir_s];
+    args.extend_from_slice(extra);
+    Proc::spawn("plant", &plant_exe(), &args)
+}
+
+#[test]
+fn drones_subscribe_only_to_their_graph_neighbours() {
+    let run = run_id("ports");
+    let dir = scratch(&run).join("run");
+    let run2 = run.clone();
+    watchdog(&run, Duration::from_secs(120), move || {
+        let s = tiny(200)
+            .with_generated_swarm(9)
+            .expect("9 generated drones");
+        prepare_run_dir(&s, &dir, false).expect("run directory");
+        let graph = s.graph();
+        let expected: Vec<Vec<usize>> = (0..s.n())
+            .map(|i| graph.neighbours(i).iter().map(|&(j, _)| j).collect())
+            .collect();
+        // The drones alone: they open their ports and wait for a plant, so the ports
+        // can be inspected at leisure.
+        let mut drones: Vec<Proc> = (0..s.n()).map(|i| spawn_drone(&run2, i, &dir)).collect();
+        let cfg = iox::run_config(&run2).expect("config");
+
+        // iceoryx2's own listing, independent of the code that opened the ports: the
+        // nodes registered at each share service, by name.
+        let nodes_at_share = || -> Vec<Vec<String>> {
+            let mut out = vec![Vec::new(); s.n()];
+            <iceoryx2::prelude::ipc::Service as iceoryx2::service::Service>::list(&cfg, |svc| {
+                use iceoryx2::prelude::CallbackProgression;
+                let name = svc.static_details.name().as_str().to_string();
+                if let Some(i) = name
+                    .strip_prefix(&format!("swarmshow/{run2}/share/"))
+                    .and_then(|t| t.parse::<usize>().ok())
+                    && let Some(d) = &svc.dynamic_details
+                {
+                    for n in &d.nodes {
+                        if let iceoryx2::prelude::NodeState::Alive(v) = n {
+                            use iceoryx2::node::NodeView;
+                            if let Some(det) = v.details() {
+                                out[i].push(det.name().as_str().to_string());
+                            }
+                        }
+                    }
+                }
+                CallbackProgression::Continue
+            })
+            .expect("list services");
+            for v in &mut out {
+                v.sort();
+            }
+            out
+        };
+        let want_nodes: Vec<Vec<String>> = (0..s.n())
+            .map(|i| {
+                let mut v: Vec<String> = std::iter::once(i)
+                    .chain(expected[i].iter().copied())
+                    .map(|k| format!("drone-{k}"))
+                    .collect();
+                v.sort();
+                v
+            })
+            .collect();
+        wait_until(
+            "every drone's share service to show its owner and neighbours",
+            Duration::from_secs(60),
+            || nodes_at_share() == want_nodes,
+        );
+        // Port level: the subscribers of each share service belong to exactly the
+        // publisher's neighbours.
+        let subs = iox::share_subscribers(&run2, s.n()).expect("list subscribers");
+        for (i, got) in subs.iter().enumerate() {
+            assert_eq!(
+                got.as_deref(),
+                Some(&expected[i][..]),
+                "subscribers of drone {i}'s share service"
+            );
+        }
+        // And no drone subscribes anywhere else: the listing did not change.
+        assert_eq!(nodes_at_share(), want_nodes);
+
+        // Now the plant: it re-checks the same at its barrier, then the run completes.
+        let mut plant = spawn_plant(&run2, &dir, &[]);
+        let (status, lines) = plant.wait(Duration::from_secs(60));
+        assert!(status.success(), "plant failed: {lines:?}");
+        for d in &mut drones {
+            let (status, lines) = d.wait(Duration::from_secs(10));
+            assert!(status.success(), "{} failed: {lines:?}", d.name);
+        }
+        assert_no_leftovers(&run2);
+    });
+}
+
+#[test]
+fn killing_the_plant_stops_every_drone_within_a_second() {
+    let run = run_id("plantkill");
+    let dir = scratch(&run).join("run");
+    let run2 = run.clone();
+    watchdog(&run, Duration::from_secs(120), move || {
+        // Long enough that the plant is killed in mid-flight.
+        let s = tiny(2_000_000);
+        prepare_run_dir(&s, &dir, false).expect("run directory");
+        let mut plant = spawn_plant(&run2, &dir, &[]);
+        let mut drones: Vec<Proc> = (0..s.n()).map(|i| spawn_drone(&run2, i, &dir)).collect();
+        let partial = dir.join("log.bin.partial");
+        wait_until("the flight to start", Duration::from_secs(60), || {
+            std::fs::metadata(&partial).is_ok_and(|m| m.len() > 100_000)
+        });
+        // SAFETY: SIGKILL to the plant we spawned (not yet reaped).
+        unsafe {
+            libc::kill(plant.child.id() as i32, libc::SIGKILL);
+        }
+        let killed = Instant::now();
+        let _ = plant.wait(Duration::from_secs(5));
+        for d in &mut drones {
+            let (status, lines) = d.wait(Duration::from_secs(10));
+            let after = killed.elapsed();
+            assert!(
+                after < Duration::from_secs(1),
+                "{} exited {after:?} after the plant died",
+                d.name
+            );
+            assert_eq!(
+                status.code(),
+                Some(3),
+                "{} should exit 3 (peer gone): {lines:?}",
+                d.name
+            );
+            let msg = lines.join("\n");
+            assert!(
+                msg.contains("plant is gone") && msg.contains("exited without sending"),
+                "{} gave no clear message: {msg}",
+                d.name
+            );
+        }
+        // The killed plant left stale resources; the next run of the same id cleans
+        // them and flies.
+        assert!(
+            !leftovers(&run2).is_empty(),
+            "a killed plant leaves stale resources"
+        );
+        let again = tiny(100);
+        let summary = fly(
+            &again,
+            Layout::Processes,
+            &dir.with_file_name("again"),
+            &run2,
+        );
+        assert_eq!(summary.ticks, 100);
+        assert_no_leftovers(&run2);
+    });
+}
+
+/// Entry point of the launcher process of [`sigint_to_the_launcher_stops_everything`]:
+/// this test binary, re-executed, runs `launch` as `swarmshow launch` would.
+#[test]
+#[ignore = "entry point of a child process; run by another test"]
+fn launcher_child() {
+    let Ok(run) = std::env::var("SWARMSHOW_TEST_LAUNCH_RUN") else {
+        return;
+    };
+    let out = PathBuf::from(std::env::var("SWARMSHOW_TEST_LAUNCH_OUT").expect("out dir"));
+    let mut o = LaunchOptions::new(tiny(2_000_000));
+    o.run_id = Some(run);
+    o.out = Some(out);
+    o.bin_dir = Some(bin_dir());
+    let code = match launch(&o) {
+        Ok(_) => 0,
+        Err(e) => {
+            eprintln!("launcher: {e}");
+            i32::from(e.exit_code())
+        }
+    };
+    std::process::exit(code);
+}
+
+#[test]
+fn sigint_to_the_launcher_stops_everything() {
+    let run = run_id("sigint");
+    let out = scratch(&run).join("run");
+    let run2 = run.clone();
+    watchdog(&run, Duration::from_secs(120), move || {
+        let exe = std::env::current_exe().expect("test binary");
+        let mut launcher = Command::new(exe)
+            .args([
+                "launcher_child",
+                "--exact",
+                "--ignored",
+                "--nocapture",
+                "--test-threads=1",
+            ])
+            .env("SWARMSHOW_TEST_LAUNCH_RUN", &run2)
+            .env("SWARMSHOW_TEST_LAUNCH_OUT", &out)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start the launcher");
+        let err = launcher.stderr.take().expect("piped");
+        let lines = std::thread::spawn(move || {
+            BufReader::new(err)
+                .lines()
+                .map_while(|l| l.ok())
+                .collect::<Vec<_>>()
+        });
+        let partial = out.join("log.bin.partial");
+        wait_until("the flight to start", Duration::from_secs(60), || {
+            std::fs::metadata(&partial).is_ok_and(|m| m.len() > 100_000)
+        });
+        let children = run_pids(&run2);
+        assert!(
+            children.len() >= 6,
+            "plant, 4 drones and the launcher: {children:?}"
+        );
+        // SAFETY: SIGINT to the launcher this test started.
+        unsafe {
+            libc::kill(launcher.id() as i32, libc::SIGINT);
+        }
+        let status = wait_child(&mut launcher, "the launcher", Duration::from_secs(20));
+        let lines = lines.join().unwrap_or_default();
+        assert_eq!(status.code(), Some(130), "launcher after SIGINT: {lines:?}");
+        assert!(lines.iter().any(|l| l.contains("interrupted")), "{lines:?}");
+        let left = run_pids(&run2);
+        assert!(
+            left.is_empty(),
+            "processes of the run still alive: {left:?}"
+        );
+        assert_no_leftovers(&run2);
+    });
+}
+
+#[test]
+fn launch_sh_flies_the_same_as_the_launcher() {
+    let run = run_id("sh");
+    let base = scratch(&run);
+    let run2 = run.clone();
+    watchdog(&run, Duration::from_secs(180), move || {
+        let config = base.join("tiny.toml");
+        std::fs::write(&config, tiny_toml(300)).expect("write the scenario");
+        let sh_dir = base.join("by-script");
+        let out = Command::new("bash")
+            .arg(repo().join("scripts/launch.sh"))
+            .arg(&config)
+            .arg("6")
+            .arg(&sh_dir)
+            .env("SWARMSHOW_BIN_DIR", bin_dir())
+            .env("SWARMSHOW_RUN_ID", &run2)
+            .stdin(Stdio::null())
+            .output()
+            .expect("run scripts/launch.sh");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "launch.sh failed: {stderr}");
+        assert!(
+            stderr.contains("[drone 5]") || stderr.contains("[plant]"),
+            "{stderr}"
+        );
+        assert_no_leftovers(&run2);
+        let by_script =
+            swarmshow::launch::read_summary(&sh_dir.join("summary.json")).expect("summary");
+        let s = tiny(300).with_generated_swarm(6).expect("6 drones");
+        let launched_dir = base.join("by-launch");
+        let launched = fly(&s, Layout::Processes, &launched_dir, &run2);
+        assert_same_flight(
+            ("launch.sh", &sh_dir, &by_script),
+            ("launch", &launched_dir, &launched),
+        );
+        assert_eq!(by_script.drones, 6);
+    });
+}
+
+#[test]
+fn the_plant_names_the_drones_missing_at_startup() {
+    let run = run_id("missing");
+    let dir = scratch(&run).join("run");
+    let run2 = run.clone();
+    watchdog(&run, Duration::from_secs(60), move || {
+        prepare_run_dir(&tiny(100), &dir, false).expect("run directory");
+        let mut plant = spawn_plant(&run2, &dir, &["--startup-timeout-ms", "1500"]);
+        let mut d0 = spawn_drone(&run2, 0, &dir);
+        let mut d2 = spawn_drone(&run2, 2, &dir);
+        let (status, lines) = plant.wait(Duration::from_secs(30));
+        assert!(!status.success());
+        let msg = lines.join("\n");
+        assert!(msg.contains("drones [1, 3] did not report ready"), "{msg}");
+        for d in [&mut d0, &mut d2] {
+            let (status, lines) = d.wait(Duration::from_secs(10));
+            assert!(
+                !status.success(),
+                "{} should fail without a plant: {lines:?}",
+                d.name
+            );
+        }
+        let _ = swarmshow::launch::cleanup_run(&run2);
+        assert_no_leftovers(&run2);
+    });
+}
+
+#[test]
+fn a_drone_id_out_of_range_is_refused_with_the_range() {
+    let run = run_id("range");
+    let dir = scratch(&run).join("run");
+    prepare_run_dir(&tiny(100), &dir, false).expect("run directory");
+    let mut d = spawn_drone(&run, 7, &dir);
+    let (status, lines) = d.wait(Duration::from_secs(30));
+    assert_eq!(status.code(), Some(2), "{lines:?}");
+    assert!(lines.join("\n").contains("ids are 0..=3"), "{lines:?}");
+    assert_no_leftovers(&run);
+}
+
+/// By hand, in a release build: `cargo test --release --test processes -- --ignored
+/// bench --nocapture`. µs per tick of the processes and threads layouts for N = 4, 16,
+/// 64 (`SWARMSHOW_BENCH_N` = comma-separated list, `SWARMSHOW_BENCH_TICKS`).
+#[test]
+#[ignore = "a timing harness run by hand, not a test"]
+fn bench_processes_vs_threads() {
+    let ns: Vec<usize> = std::env::var("SWARMSHOW_BENCH_N")
+        .unwrap_or_else(|_| "4,16,64".into())
+        .split(',')
+        .filter_map(|t| t.trim().parse().ok())
+        .collect();
+    let ticks: u64 = std::env::var("SWARMSHOW_BENCH_TICKS")
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(5000);
+    let base = tiny(ticks);
+    println!(
+        "{:>10} {:>6} {:>8} {:>12} {:>10} {:>10} {:>10}",
+        "layout", "N", "ticks", "us/tick", "startup", "fds/drone", "rss kB"
+    );
+    for n in ns {
+        for layout in [Layout::Threads, Layout::Processes] {
+            let dir = scratch(&run_id("bench")).join(format!("{}-{n}", layout.name()));
+            let m =
+                swarmshow::launch::bench_layout(&base, layout, n, ticks, &dir, Some(&bin_dir()))
+                    .unwrap_or_else(|e| panic!("bench {layout:?} N = {n}: {e}"));
+            println!(
+                "{:>10} {:>6} {:>8} {:>12.1} {:>10} {:>10} {:>10}",
+                m.layout,
+                m.drones,
+                m.ticks,
+                m.us_per_tick,
+                m.startup_ms.map_or("-".into(), |v| format!("{v:.0} ms")),
+                m.plant_fds_per_drone
+                    .map_or("-".into(), |v| format!("{v:.1}")),
+                m.plant_rss_kb.map_or("-".into(), |v| v.to_string()),
+            );
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+}
