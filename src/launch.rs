@@ -382,6 +382,8 @@ pub struct LaunchOptions {
     pub layout: Layout,
     /// Run directory; default `runs/<scenario name>`.
     pub out: Option<PathBuf>,
+    /// The leader's plan, when already made; planned from the scenario otherwise.
+    pub plan: Option<Plan>,
     /// Run id; default a fresh unique one ([`new_run_id`]).
     pub run_id: Option<String>,
     /// Where `swarmshow-plant` and `swarmshow-drone` are; default the directory of the
@@ -405,6 +407,7 @@ impl LaunchOptions {
             drones: None,
             layout: Layout::Processes,
             out: None,
+            plan: None,
             run_id: None,
             bin_dir: None,
             answer_timeout: crate::run::DEFAULT_ANSWER_TIMEOUT,
@@ -702,7 +705,13 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
         .clone()
         .unwrap_or_else(|| Path::new("runs").join(&scenario.name));
     if opts.layout != Layout::Processes {
-        let summary = run_in_process(&scenario, None, opts.layout, &out, opts.progress)?;
+        let summary = run_in_process(
+            &scenario,
+            opts.plan.clone(),
+            opts.layout,
+            &out,
+            opts.progress,
+        )?;
         return Ok(LaunchReport {
             run_id: String::new(),
             dir: out,
@@ -722,7 +731,10 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
     };
     iox::validate_run_id(&run_id)?;
     iox::raise_file_limit(scenario.n())?;
-    let dir = prepare_run_dir(&scenario, &out, opts.progress)?;
+    let dir = match &opts.plan {
+        Some(plan) => RunDir::create(&out, &scenario, plan)?,
+        None => prepare_run_dir(&scenario, &out, opts.progress)?,
+    };
     // A previous, killed run of this id may have left stale resources.
     iox::cleanup_run(&run_id)?;
 
@@ -829,7 +841,20 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
         }
         _ => {}
     }
-    let failed: Vec<ProcessExit> = processes.iter().filter(|p| !p.success()).cloned().collect();
+    // A drone with a scheduled crash aborts on purpose: the plant declares it lost and
+    // the run goes on; that abort is the fault, not a failure of the run.
+    let scheduled_crash = |p: &ProcessExit| {
+        p.signal == Some(libc::SIGABRT)
+            && scenario.faults.iter().any(|f| {
+                matches!(f, crate::faults::Fault::Crash { drone, .. }
+                    if p.name == format!("drone {drone}"))
+            })
+    };
+    let failed: Vec<ProcessExit> = processes
+        .iter()
+        .filter(|p| !p.success() && !scheduled_crash(p))
+        .cloned()
+        .collect();
     if !failed.is_empty() {
         return Err(LaunchError::Failed {
             run_id,

@@ -27,7 +27,19 @@ use common::*;
 
 /// Fly `scenario` with `launch` in `layout` into `dir`.
 fn fly(scenario: &Scenario, layout: Layout, dir: &Path, run: &str) -> Summary {
+    fly_plan(scenario, None, layout, dir, run)
+}
+
+/// [`fly`] with a given plan.
+fn fly_plan(
+    scenario: &Scenario,
+    plan: Option<swarmshow::planning::Plan>,
+    layout: Layout,
+    dir: &Path,
+    run: &str,
+) -> Summary {
     let mut o = LaunchOptions::new(scenario.clone());
+    o.plan = plan;
     o.layout = layout;
     o.out = Some(dir.to_path_buf());
     o.run_id = Some(run.to_string());
@@ -42,7 +54,17 @@ fn fly(scenario: &Scenario, layout: Layout, dir: &Path, run: &str) -> Summary {
             );
             if layout == Layout::Processes {
                 assert_eq!(r.processes.len(), scenario.n() + 1);
-                assert!(r.processes.iter().all(|p| p.success()), "{:?}", r.processes);
+                let crashing = |name: &str| {
+                    scenario.faults.iter().any(|f| {
+                        matches!(f, swarmshow::faults::Fault::Crash { drone, .. }
+                            if name == format!("drone {drone}"))
+                    })
+                };
+                assert!(
+                    r.processes.iter().all(|p| p.success() || crashing(&p.name)),
+                    "{:?}",
+                    r.processes
+                );
             }
             r.summary
         }
@@ -77,6 +99,11 @@ fn all_layouts_agree(scenario: Scenario, tag: &str) {
     let base = scratch(&run);
     let run2 = run.clone();
     watchdog(&run, Duration::from_secs(300), move || {
+        // Plan once: every layout flies the same plan file.
+        let plan = swarmshow::run::plan_scenario(&scenario, false).expect("plan");
+        let fly = |s: &Scenario, layout: Layout, dir: &Path, run: &str| {
+            fly_plan(s, Some(plan.clone()), layout, dir, run)
+        };
         let dir = |name: &str| base.join(name);
         let seq = fly(&scenario, Layout::Sequential, &dir("sequential"), &run2);
         let thr = fly(&scenario, Layout::Threads, &dir("threads"), &run2);
@@ -107,6 +134,32 @@ fn paper_scenario_flies_the_same_in_every_layout() {
     let mut s = Scenario::load(&repo().join("config/paper.toml")).expect("config/paper.toml");
     s.simulation.log_every = 1;
     all_layouts_agree(s, "paper");
+}
+
+#[test]
+fn a_crashed_drone_process_is_lost_at_the_same_tick_in_every_layout() {
+    // The process really aborts; the plant finds its node dead and declares it lost at
+    // the tick it failed to answer, as the in-process layouts do.
+    let mut s = tiny(300);
+    s.faults.push(swarmshow::faults::Fault::Crash {
+        drone: 2,
+        tick: 120,
+    });
+    s.validate().expect("valid crash fault");
+    let run = run_id("crash");
+    let base = scratch(&run);
+    let run2 = run.clone();
+    watchdog(&run, Duration::from_secs(120), move || {
+        let seq = fly(&s, Layout::Sequential, &base.join("sequential"), &run2);
+        let p = fly(&s, Layout::Processes, &base.join("processes"), &run2);
+        assert_eq!(seq.lost_drones, vec![2]);
+        assert_eq!(p.lost_drones, vec![2]);
+        assert_same_flight(
+            ("sequential", &base.join("sequential"), &seq),
+            ("processes", &base.join("processes"), &p),
+        );
+        assert_no_leftovers(&run2);
+    });
 }
 
 #[test]
