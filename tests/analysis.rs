@@ -533,13 +533,17 @@ fn plots_are_written_with_axes_and_legends() {
 
 // --- flown comparisons ---------------------------------------------------------------
 
-/// The paper scenario cut short: a 6 m leader path past the big obstacle (followers'
-/// tracks 2.5 m from it, inside R_d), a 2 s hold, settled from 1 s.
+/// The paper scenario cut short: a 6 m leader path (explicit waypoints instead of the
+/// planner) past the big obstacle (followers' tracks 2.5 m from it, inside R_d),
+/// settled from 1 s, and a 5 s hold: a 4 s hold window, longer than one 3.3 s period of
+/// D(t), so the disturbance verdict is judged.
 fn short_paper() -> Scenario {
     let mut s = config("paper.toml");
+    s.planner = None;
     s.leader.waypoints = vec![[2.0, 0.0, 5.0], [8.0, 0.0, 5.0]];
-    s.simulation.hold_s = 2.0;
+    s.simulation.hold_s = 5.0;
     s.simulation.settle_s = 1.0;
+    s.validate().expect("the short paper scenario is valid");
     s
 }
 
@@ -590,9 +594,17 @@ fn compare_gives_the_same_table_twice() {
     // Verdicts follow their rules from the row's own numbers.
     for r in &ca.rows {
         assert_eq!(r.collision_avoidance.yes, r.rs_violations == 0, "{r:?}");
-        if r.disturbance_rejection.yes {
-            assert!(r.hold_rms_formation_error_m.unwrap() <= ca.rules.formation_tolerance_m);
-            assert!(r.hold_attitude_residual.unwrap() <= ca.rules.attitude_residual_max);
+        let v = &r.disturbance_rejection;
+        match (r.hold_rms_formation_error_m, r.hold_attitude_residual) {
+            (Some(f), Some(rho)) => {
+                let (f_ok, r_ok) = (
+                    f <= ca.rules.formation_tolerance_m,
+                    rho <= ca.rules.attitude_residual_max,
+                );
+                assert_eq!(v.yes, f_ok && r_ok, "{r:?}");
+                assert_eq!(v.label == "attitude only", r_ok && !f_ok, "{r:?}");
+            }
+            _ => assert!(!v.yes, "a point mass never rejects D(t): {r:?}"),
         }
         let a = analyze(&r.run_dir).expect("each row's run directory analyses");
         // The frames are a subset of the ticks the plant measured.
@@ -619,6 +631,71 @@ fn compare_refuses_an_empty_or_repeated_list() {
     assert!(compare(&s, &[], &tmp.0).is_err());
     let e = compare(&s, &[Strategy::Proposed, Strategy::Proposed], &tmp.0).unwrap_err();
     assert!(e.to_string().contains("twice"), "{e}");
+}
+
+/// A few sentences comparing the ESO row with the row without it, from the numbers.
+fn reading(s: &Scenario, c: &swarmshow::analysis::Comparison) -> String {
+    let row = |st: Strategy| c.rows.iter().find(|r| r.strategy == st);
+    let (Some(apf), Some(eso)) = (row(Strategy::BacksteppingApf), row(Strategy::Proposed)) else {
+        return String::new();
+    };
+    let num = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.3}"));
+    // What the linearised ESO leaves of a sinusoid at ω: |s(s² + β1 s + β2)| /
+    // |s³ + β1 s² + β2 s + β3| at s = iω (control::eso).
+    let omega = std::f64::consts::TAU * s.disturbance.frequency_hz;
+    let [b1, b2, b3] = [
+        s.control.eso_beta1[0],
+        s.control.eso_beta2[0],
+        s.control.eso_beta3[0],
+    ];
+    let z = nalgebra::Complex::new(0.0, omega);
+    let left = (z * (z * z + z * b1 + b2)).norm() / (z * z * z + z * z * b1 + z * b2 + b3).norm();
+    let mut out = String::from("\nReading");
+    if eso.disturbance_rejection.label == "untested" {
+        out.push_str(&format!(
+            " (not a judgement: {})",
+            eso.disturbance_rejection.reason
+        ));
+    }
+    out.push_str(&format!(
+        ": with the ESO, the hold formation error is {} m against {} m without it, the \
+         attitude residual ρ {} against {}, and the observer's RMS error |D − D̂| in the hold \
+         {} rad/s². The constant bias is learned; the {:.1} Hz sinusoid is not: at \
+         {omega:.2} rad/s the linearised observer leaves |D − D̂|/|D| = {left:.3} of it.",
+        num(eso.hold_rms_formation_error_m),
+        num(apf.hold_rms_formation_error_m),
+        num(eso.hold_attitude_residual),
+        num(apf.hold_attitude_residual),
+        num(eso.hold_rms_eso_error),
+        s.disturbance.frequency_hz,
+    ));
+    let w = s.wind.mean;
+    let w_norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    if w_norm > 0.0 {
+        // Steady state of the consensus law under a uniform acceleration w:
+        // (L + B) ⊗ K1 P̃ = w, so P̃_i = [(L + B)⁻¹ 1]_i · w / K1 (K1 equal on the axes).
+        let g = s.graph();
+        let n = s.n();
+        let mut m = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            m[(i, i)] += g.pinning(i);
+            for &(j, a) in g.neighbours(i) {
+                m[(i, i)] += a;
+                m[(i, j)] -= a;
+            }
+        }
+        if let Some(x) = m.lu().solve(&nalgebra::DVector::from_element(n, 1.0)) {
+            let k1 = s.control.k1_p[0];
+            let rms = (x.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt() * w_norm / k1;
+            out.push_str(&format!(
+                " The steady wind |w| = {w_norm:.2} m/s² alone predicts a formation offset of \
+                 RMS {rms:.3} m, (L+B)⁻¹1 · |w| / K1^P, with or without the observer: the ESO \
+                 acts on the attitude, the wind on the translation."
+            ));
+        }
+    }
+    out.push('\n');
+    out
 }
 
 /// `config/paper_compare.toml` is what its header says: `config/paper.toml` with a
@@ -682,6 +759,7 @@ fn regenerate_docs() {
     for (file, title, s) in cases {
         let c = compare(&s, &Strategy::ALL, &out.0.join(file)).expect("comparison flies");
         table.push_str(&format!("\n## {title}\n\n{}", c.to_markdown()));
+        table.push_str(&reading(&s, &c));
         for r in &c.rows {
             let a = analyze(&r.run_dir).expect("analysis");
             println!("{a}\n");

@@ -8,9 +8,10 @@
 //! - **collisions**: the plant's every-tick R_s violations with obstacles and between
 //!   drones, minimum drone separation and obstacle clearance (`summary.json`);
 //! - **disturbance rejection**: RMS formation error |P̃| and attitude error |Θ̃| in the
-//!   hold, after the leader's path has ended, where the swarm hovers in open air and
-//!   only the wind and D(t) act (during the flight through the field, the repulsive
-//!   field's detours would count as "error" against the strategies that avoid).
+//!   hold — from `settle_s` after the end of the leader's path on — where the swarm
+//!   hovers in open air in steady state and only the wind and D(t) act (during the
+//!   flight through the field, the repulsive field's detours would count as "error"
+//!   against the strategies that avoid).
 //!
 //! The verdicts are computed from those numbers by [`VerdictRules`], the same rules for
 //! every row:
@@ -18,12 +19,16 @@
 //! - *collision avoidance* — yes when the plant counted no entry into R_s at any tick;
 //! - *disturbance rejection* — yes when (1) the plant models the attitude disturbance
 //!   (the point-mass plant does not: a disturbance that is not simulated is not
-//!   rejected) and the scenario has one, (2) the attitude error left in the hold is at
+//!   rejected), the scenario has one, and the hold lasts at least one period of its
+//!   sinusoid (an RMS over less says little), (2) the attitude error left in the hold is at
 //!   most `attitude_residual_max` of what the uncompensated loop would show: with the
 //!   attitude law's static gain 1/(K1^Θ(1+K2^Θ)) from D to Θ̃, the residual
 //!   ρ = RMS|K1^Θ(1+K2^Θ) Θ̃| / RMS|D| is ≈ 1 without an observer and falls as D̂ learns
 //!   D, and (3) the hold RMS formation error is within `formation_tolerance_m`;
-//! - *suitability for a light show* — one step per yes among {high-fidelity model,
+//!   *attitude only* when (1) and (2) hold but (3) does not: the observer removes the
+//!   attitude disturbance, yet the formation still leaves its tolerance (the wind, the
+//!   part of D(t) too fast for the observer);
+//! - *suitability for a light show* — one step per full yes among {high-fidelity model,
 //!   collision avoidance, disturbance rejection}: low, medium, high, very high (the
 //!   scale of the paper's last column).
 
@@ -61,13 +66,27 @@ impl Default for VerdictRules {
     }
 }
 
-/// A yes/no verdict with the numbers that earned it.
+/// A verdict with the numbers that earned it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Verdict {
-    /// The verdict.
+    /// The verdict: every criterion met.
     pub yes: bool,
+    /// As the table shows it: `yes`, `no`, or for disturbance rejection `attitude only`
+    /// (the attitude disturbance is rejected but the formation is not held) and
+    /// `untested` (the run cannot tell: no disturbance, or too short a hold).
+    pub label: String,
     /// Why, in numbers.
     pub reason: String,
+}
+
+impl Verdict {
+    fn new(yes: bool, reason: String) -> Self {
+        Self {
+            yes,
+            label: if yes { "yes" } else { "no" }.to_string(),
+            reason,
+        }
+    }
 }
 
 /// One measured row of Table 3.
@@ -122,7 +141,7 @@ pub struct Comparison {
     pub scenario: String,
     /// Safety radius R_s, m.
     pub r_s: f64,
-    /// Where the hold starts (end of the leader's path), s.
+    /// Where the hold window starts (end of the leader's path + `settle_s`), s.
     pub hold_from_s: f64,
     /// Flight duration, s.
     pub duration_s: f64,
@@ -197,7 +216,7 @@ pub fn compare_with(
     let mut first: Option<(f64, f64)> = None;
     for flight in flights {
         let data = flight?;
-        first.get_or_insert((data.path_end_s(), data.log.ticks as f64 * data.dt()));
+        first.get_or_insert((data.hold_start_s(), data.log.ticks as f64 * data.dt()));
         rows.push(row(&data, &rules)?);
     }
     let (hold_from_s, duration_s) = first.unwrap_or_default();
@@ -255,13 +274,13 @@ fn row(data: &RunData, rules: &VerdictRules) -> Result<Row> {
 
     let obstacles = every.obstacle_violations();
     let drones = every.drone_violations();
-    let collision_avoidance = Verdict {
-        yes: every.rs_violations == 0,
-        reason: format!(
+    let collision_avoidance = Verdict::new(
+        every.rs_violations == 0,
+        format!(
             "{} entries into R_s = {} m ({obstacles} obstacle, {drones} drone)",
             every.rs_violations, data.scenario.apf.r_s
         ),
-    };
+    );
     let disturbance_rejection = rejection(data, rules, hold_formation, residual);
     let fidelity = if six_dof {
         "high (Euler 6-DOF)"
@@ -301,33 +320,57 @@ fn rejection(
     hold_formation: Option<f64>,
     residual: Option<f64>,
 ) -> Verdict {
-    let no = |reason: String| Verdict { yes: false, reason };
+    let no = |reason: String| Verdict::new(false, reason);
     let d = &data.scenario.disturbance;
     if data.scenario.control.strategy.model() != Model::EulerSixDof {
         return no("the point-mass plant does not model the attitude disturbance".into());
     }
+    let untested = |reason: String| Verdict {
+        label: "untested".into(),
+        ..no(reason)
+    };
     if d.bias.iter().chain(&d.amplitude).all(|x| *x == 0.0) {
-        return no("untested: the scenario has no attitude disturbance".into());
+        return untested("the scenario has no attitude disturbance".into());
+    }
+    let hold_s = data.log.ticks as f64 * data.dt() - data.hold_start_s();
+    let period = if d.amplitude.iter().any(|a| *a != 0.0) && d.frequency_hz > 0.0 {
+        1.0 / d.frequency_hz
+    } else {
+        0.0
+    };
+    if hold_s < period {
+        return untested(format!(
+            "the hold window lasts {:.2} s, less than one {period:.2} s period of D(t)",
+            hold_s.max(0.0)
+        ));
     }
     let (Some(formation), Some(rho)) = (hold_formation, residual) else {
-        return no("untested: the run has no hold after the leader's path".into());
+        return untested("the run has no hold window after the leader's path".into());
     };
     let f_ok = formation <= rules.formation_tolerance_m;
     let r_ok = rho <= rules.attitude_residual_max;
-    Verdict {
-        yes: f_ok && r_ok,
-        reason: format!(
-            "hold: formation RMS {formation:.3} m {} {} m, attitude residual ρ = {rho:.2} {} {}",
+    let mut v = Verdict::new(
+        f_ok && r_ok,
+        format!(
+            "hold: attitude residual ρ = {rho:.2} {} {}, formation RMS {formation:.3} m {} {} m",
+            if r_ok { "≤" } else { ">" },
+            rules.attitude_residual_max,
             if f_ok { "≤" } else { ">" },
             rules.formation_tolerance_m,
-            if r_ok { "≤" } else { ">" },
-            rules.attitude_residual_max
         ),
+    );
+    if r_ok && !f_ok {
+        v.label = "attitude only".into();
     }
+    v
 }
 
-fn yes_no(v: &Verdict) -> &'static str {
-    if v.yes { "**yes**" } else { "no" }
+fn verdict_cell(v: &Verdict) -> String {
+    if v.yes {
+        format!("**{}**", v.label)
+    } else {
+        v.label.clone()
+    }
 }
 
 impl Comparison {
@@ -336,7 +379,8 @@ impl Comparison {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "Scenario `{}`: R_s = {} m; hold (leader stopped) from {:.2} s to {:.2} s.\n",
+            "Scenario `{}`: R_s = {} m; hold window (leader stopped, settled) from {:.2} s to \
+             {:.2} s.\n",
             self.scenario, self.r_s, self.hold_from_s, self.duration_s
         );
         s.push_str(
@@ -357,24 +401,25 @@ impl Comparison {
                 r.rs_violations_drones,
                 num(r.min_obstacle_clearance_m, 3),
                 r.min_separation_m,
-                yes_no(&r.collision_avoidance),
+                verdict_cell(&r.collision_avoidance),
                 r.rms_formation_error_m,
                 num(r.hold_rms_formation_error_m, 3),
                 num(r.rms_attitude_error_rad, 4),
                 num(r.hold_rms_attitude_error_rad, 4),
                 num(r.hold_attitude_residual, 2),
-                yes_no(&r.disturbance_rejection),
+                verdict_cell(&r.disturbance_rejection),
                 r.suitability,
             );
         }
         let _ = writeln!(
             s,
             "\nVerdicts, the same rules for every row: collision avoidance = no entry into R_s \
-             at any tick; disturbance rejection = the plant models D(t), the hold RMS formation \
-             error is ≤ {} m and the residual ρ = RMS|K1^Θ(1+K2^Θ)Θ̃| / RMS|D| in the hold is ≤ {} \
-             (ρ ≈ 1 means the attitude loop feels the whole disturbance); suitability = one step \
-             per yes among {{6-DOF model, avoidance, rejection}}.",
-            self.rules.formation_tolerance_m, self.rules.attitude_residual_max
+             at any tick; disturbance rejection = the plant models D(t), the residual \
+             ρ = RMS|K1^Θ(1+K2^Θ)Θ̃| / RMS|D| in the hold is ≤ {} (ρ ≈ 1: the attitude loop \
+             feels the whole disturbance) and the hold RMS formation error is ≤ {} m; \
+             *attitude only* when ρ passes but the formation error does not; suitability = one \
+             step per full yes among {{6-DOF model, avoidance, rejection}}.",
+            self.rules.attitude_residual_max, self.rules.formation_tolerance_m
         );
         for r in &self.rows {
             let _ = writeln!(

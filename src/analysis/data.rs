@@ -6,6 +6,9 @@
 //! sampled from the plan at t = tick · dt. Frames are the ticks the log recorded
 //! (every `log_every` ticks); the plant's `summary.json` holds the metrics it computed
 //! over every tick, which the analysis shows beside the frame-based ones.
+//!
+//! Windows: the whole run; settled, from `settle_s`; the hold, from the end of the
+//! leader's path plus `settle_s` again (steady hover) to the end.
 
 use std::path::{Path, PathBuf};
 
@@ -207,9 +210,16 @@ impl RunData {
         self.plan.duration()
     }
 
-    /// Whether frame `k` is in the hold phase, after the leader's path has ended.
+    /// Start of the hold window, s: the leader's path has ended and the settling time
+    /// `settle_s` has passed once more, so the swarm hovers in steady state (the detours
+    /// and the stop are behind it).
+    pub fn hold_start_s(&self) -> f64 {
+        self.path_end_s() + self.scenario.simulation.settle_s
+    }
+
+    /// Whether frame `k` is in the hold window ([`Self::hold_start_s`] on).
     pub fn is_hold(&self, k: usize) -> bool {
-        self.time(k) >= self.path_end_s()
+        self.time(k) >= self.hold_start_s()
     }
 
     /// The leader P_0, Ṗ_0, P̈_0 at frame `k`.

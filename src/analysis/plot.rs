@@ -206,6 +206,11 @@ fn time_marks(data: &RunData) -> Vec<Mark> {
             colour: BLACK,
             label: format!("leader stops ({:.1} s)", data.path_end_s()),
         },
+        Mark {
+            at: data.hold_start_s(),
+            colour: RGBColor(40, 120, 40),
+            label: format!("hold window from {:.1} s", data.hold_start_s()),
+        },
     ]
 }
 

@@ -140,7 +140,7 @@ pub struct Windows {
     pub whole: Stat,
     /// From the settling time `simulation.settle_s` on.
     pub settled: Stat,
-    /// In the hold, after the leader's path has ended.
+    /// In the hold: from `settle_s` after the end of the leader's path on.
     pub hold: Stat,
 }
 
@@ -193,8 +193,10 @@ pub struct RunInfo {
     pub duration_s: f64,
     /// Settling time excluded from the settled window, s.
     pub settle_s: f64,
-    /// End of the leader's path, s; the hold window starts here.
+    /// End of the leader's path, s.
     pub path_end_s: f64,
+    /// Start of the hold window, s: `path_end_s + settle_s`.
+    pub hold_from_s: f64,
     /// Streaming state hash of the log, 16 hex digits.
     pub hash: String,
 }
@@ -406,6 +408,7 @@ fn run_info(data: &RunData) -> RunInfo {
         duration_s: data.log.ticks as f64 * h.dt,
         settle_s: data.scenario.simulation.settle_s,
         path_end_s: data.path_end_s(),
+        hold_from_s: data.hold_start_s(),
         hash: StateHash::hex(data.log.hash),
     }
 }
@@ -688,8 +691,9 @@ impl fmt::Display for Analysis {
         )?;
         writeln!(
             f,
-            "windows           whole run; settled from {:.1} s; hold from {:.2} s (path end)",
-            r.settle_s, r.path_end_s
+            "windows           whole run; settled from {:.1} s; hold from {:.2} s \
+             (path end {:.2} s + settling)",
+            r.settle_s, r.hold_from_s, r.path_end_s
         )?;
         writeln!(f, "state hash        {}", r.hash)?;
         writeln!(f)?;
