@@ -151,6 +151,35 @@ pub struct Comparison {
     pub rows: Vec<Row>,
 }
 
+/// The strategies of a `--strategies` list: config names separated by commas, e.g.
+/// `proposed,backstepping_apf`; `all` (or an empty list) is every strategy in Table 3
+/// order. An unknown name is refused with the names allowed.
+pub fn parse_strategies(list: &str) -> Result<Vec<Strategy>> {
+    let names: Vec<&str> = list
+        .split(',')
+        .map(str::trim)
+        .filter(|n| !n.is_empty())
+        .collect();
+    if names.is_empty() || names == ["all"] {
+        return Ok(Strategy::ALL.to_vec());
+    }
+    names
+        .iter()
+        .map(|n| {
+            Strategy::ALL
+                .into_iter()
+                .find(|s| s.name() == *n)
+                .ok_or_else(|| {
+                    let allowed: Vec<&str> = Strategy::ALL.iter().map(|s| s.name()).collect();
+                    AnalysisError::Invalid(format!(
+                        "unknown strategy {n:?}: allowed are {} (or all)",
+                        allowed.join(", ")
+                    ))
+                })
+        })
+        .collect()
+}
+
 /// Fly `scenario` once with each of `strategies` (in parallel threads, sequential
 /// layout, each into `out_root/<strategy>/`) and measure Table 3 with the default
 /// [`VerdictRules`].
@@ -434,5 +463,25 @@ impl Comparison {
     /// Pretty JSON: the scenario, the rules and one object per strategy.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn strategy_lists_parse_by_config_name() {
+        assert_eq!(parse_strategies("all").unwrap(), Strategy::ALL.to_vec());
+        assert_eq!(parse_strategies("").unwrap(), Strategy::ALL.to_vec());
+        assert_eq!(
+            parse_strategies("proposed, backstepping_apf").unwrap(),
+            vec![Strategy::Proposed, Strategy::BacksteppingApf]
+        );
+        let e = parse_strategies("proposed,eso").unwrap_err().to_string();
+        assert!(
+            e.contains("\"eso\"") && e.contains("consensus_point_mass"),
+            "{e}"
+        );
     }
 }
