@@ -65,6 +65,39 @@ enum Command {
         #[arg(long = "fault", value_name = "KIND:K=V,...", value_parser = Fault::parse)]
         faults: Vec<Fault>,
     },
+    /// Metrics of a finished run, from its log: a table, or JSON for scripts.
+    Analyze {
+        /// Run directory (holds scenario.toml, plan.bin, log.bin).
+        run_dir: PathBuf,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// SVG plots of a finished run: trajectories, formation error, separation,
+    /// attitude, ESO estimate, Lyapunov terms.
+    Plot {
+        /// Run directory.
+        run_dir: PathBuf,
+        /// Where to write the SVG files; default RUN_DIR/plots.
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+    },
+    /// Fly a scenario with each control strategy (in parallel threads) and print the
+    /// paper's Table 3 with measured columns, as Markdown.
+    Compare {
+        /// Scenario file (TOML).
+        config: PathBuf,
+        /// Comma-separated strategies, or `all`: consensus_point_mass, backstepping,
+        /// backstepping_apf, proposed.
+        #[arg(long, default_value = "all")]
+        strategies: String,
+        /// Also write the table as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Directory for the strategies' run directories; default runs/<name>-compare.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 fn load(path: &Path) -> Result<Scenario> {
@@ -145,6 +178,39 @@ fn run(cli: Cli) -> Result<()> {
             } else {
                 println!("{summary}");
                 println!("run directory     {}", out.display());
+            }
+        }
+        Command::Analyze { run_dir, json } => {
+            let analysis = swarmshow::analysis::analyze(&run_dir)?;
+            if json {
+                println!("{}", analysis.to_json());
+            } else {
+                println!("{analysis}");
+            }
+        }
+        Command::Plot { run_dir, out } => {
+            let out = out.unwrap_or_else(|| run_dir.join("plots"));
+            let files = swarmshow::analysis::plot_run(&run_dir, &out)?;
+            for f in files {
+                println!("{}", f.display());
+            }
+        }
+        Command::Compare {
+            config,
+            strategies,
+            json,
+            out,
+        } => {
+            let scenario = load(&config)?;
+            let list = swarmshow::analysis::parse_strategies(&strategies)?;
+            let out =
+                out.unwrap_or_else(|| Path::new("runs").join(format!("{}-compare", scenario.name)));
+            let table = swarmshow::analysis::compare(&scenario, &list, &out)
+                .with_context(|| format!("comparing strategies on {}", config.display()))?;
+            print!("{}", table.to_markdown());
+            if let Some(p) = json {
+                swarmshow::run::write_atomic(&p, table.to_json().as_bytes())
+                    .with_context(|| format!("writing {}", p.display()))?;
             }
         }
     }
