@@ -54,8 +54,8 @@ fn paper_scenario_is_safe_and_returns_to_formation() {
         clearance < 0.5 * s.apf.r_d,
         "no follower came near an obstacle: {summary}"
     );
-    // Bounds measured on this scenario (RMS 0.63 m after settling, with the
-    // avoidance manoeuvres; final 0.04 m), with a margin: they catch a controller that
+    // Bounds measured on this scenario (RMS 0.45 m after settling, with the
+    // avoidance manoeuvres; final 0.13 m), with a margin: they catch a controller that
     // diverges or never returns its followers to their slots.
     assert!(summary.rms_formation_error_m < 0.8, "{summary}");
     assert!(summary.final_formation_error_m < 0.3, "{summary}");
