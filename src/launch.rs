@@ -227,7 +227,7 @@ pub fn run_plant_process(opts: &PlantProcessOptions) -> Result<(Summary, PlantSt
     let mut link = IoxPlantLink::create(
         &opts.run_id,
         Topology::of(&scenario),
-        WaitPolicy::from_env(),
+        WaitPolicy::plant().with_env(true),
         opts.timeouts,
     )?;
     let startup = link.wait_for_drones()?;
@@ -317,6 +317,18 @@ pub fn terminate_with_parent() {
     }
 }
 
+/// Put this process under `SCHED_BATCH`: a woken batch task does not preempt the
+/// running one. The plant wakes the drones one by one after sending their frames; under
+/// `SCHED_OTHER` each woken drone preempted the plant in mid-loop on a 2-core machine,
+/// so the last drones were woken late. Unprivileged and harmless when refused.
+pub fn batch_scheduling() {
+    // SAFETY: sched_setscheduler on this process with a valid, zeroed sched_param.
+    unsafe {
+        let param: libc::sched_param = std::mem::zeroed();
+        libc::sched_setscheduler(0, libc::SCHED_BATCH, &param);
+    }
+}
+
 /// The body of `swarmshow-drone`: validate the drone id against the run's scenario,
 /// load the plan, create the drone's node and link, and run the drone loop until the
 /// plant's stop frame (or a scheduled fault of this drone). Fails with
@@ -342,13 +354,16 @@ pub fn run_drone_process(opts: &DroneProcessOptions) -> Result<DroneExit> {
     }
     let plan = Plan::load(dir.plan())?;
     iox::raise_file_limit(0)?;
+    if std::env::var("SWARMSHOW_DRONE_BATCH").map_or(true, |v| v != "0") {
+        batch_scheduling();
+    }
     let topology = Topology::of(&scenario);
     let mut node = DroneNode::new(&scenario, Arc::new(plan), opts.drone);
     let mut link = IoxDroneLink::create(
         &opts.run_id,
         &topology,
         opts.drone,
-        WaitPolicy::from_env(),
+        WaitPolicy::drone().with_env(false),
         opts.startup_timeout,
     )?;
     Ok(drone_loop(&mut node, &mut link)?)

@@ -193,9 +193,10 @@ const COMMAND_BUFFER: usize = 4;
 /// [`PlantWait`] samples a drone can have queued.
 const PLANT_WAIT_BUFFER: usize = 4;
 
-/// Measured file descriptors the plant holds per drone (N = 64: ≈ 975 in the
-/// prototype); used to refuse an N the RLIMIT_NOFILE cannot carry.
-pub const PLANT_FDS_PER_DRONE: u64 = 40;
+/// File descriptors the plant holds per drone, with margin: measured 15–17 per drone
+/// for N = 4, 16, 64 (the prototype's 975 fds at N = 64 are ≈ 15 per drone). Used to
+/// refuse an N the RLIMIT_NOFILE cannot carry.
+pub const PLANT_FDS_PER_DRONE: u64 = 20;
 /// Fixed file descriptors of the plant (std streams, log, iceoryx2's own files).
 pub const PLANT_FDS_BASE: u64 = 64;
 
@@ -230,47 +231,61 @@ pub struct WaitPolicy {
     /// Busy polls with a spin hint before yielding (20). Spinning collapses once
     /// processes outnumber cores, so this stays short.
     pub spins: u32,
-    /// How long to poll with `yield_now` before blocking (50 µs). Longer yields win only
-    /// while processes do not outnumber cores: measured on 2 cores with 16 and 64
-    /// drones, every drone yielding up to 1 ms burns N × 1 ms of CPU per tick, and the
-    /// ticks got slower than blocking after a short yield.
+    /// How long to poll with `yield_now` before blocking ([`WaitPolicy::drone`]: 20 µs,
+    /// [`WaitPolicy::plant`]: 2 ms).
     pub yield_for: Duration,
     /// One bounded blocking wait on an event; the subscribers are polled after each
     /// (2 ms, inside DESIGN.md's 1–5 ms).
     pub sleep_slice: Duration,
 }
 
-impl Default for WaitPolicy {
-    fn default() -> Self {
+impl WaitPolicy {
+    /// A drone's policy: a 20 µs yield, then blocking. With more drone processes than
+    /// cores, every drone still yielding after its answer burns CPU the others need
+    /// (measured on 2 cores: N × yield time per tick); blocking frees it.
+    pub fn drone() -> Self {
         Self {
             spins: 20,
-            yield_for: Duration::from_millis(1),
+            yield_for: Duration::from_micros(20),
             sleep_slice: Duration::from_millis(2),
         }
     }
-}
 
-impl WaitPolicy {
-    /// The default policy, with each field overridable for tuning by an environment
-    /// variable: `SWARMSHOW_IOX_SPINS`, `SWARMSHOW_IOX_YIELD_US`,
-    /// `SWARMSHOW_IOX_SLICE_US` (the slice is kept within 1–5 ms).
-    pub fn from_env() -> Self {
+    /// The plant's policy: a 2 ms yield, then blocking. The plant is one process, and
+    /// its yields hand the CPU to the drones it waits for; blocking would cost an
+    /// event round trip per drone (measured best of 50 µs..2 ms on 2 cores, N = 16, 64).
+    pub fn plant() -> Self {
+        Self {
+            yield_for: Duration::from_millis(2),
+            ..Self::drone()
+        }
+    }
+
+    /// `self` with each field overridable for tuning by an environment variable:
+    /// `SWARMSHOW_IOX_SPINS`, `SWARMSHOW_IOX_YIELD_US` and `SWARMSHOW_IOX_SLICE_US` (kept
+    /// within 1–5 ms), each read as `<NAME>` for drones and `<NAME>_PLANT` for the plant
+    /// (`plant` true).
+    pub fn with_env(mut self, plant: bool) -> Self {
         let var = |name: &str| {
+            let name = if plant {
+                format!("{name}_PLANT")
+            } else {
+                name.to_string()
+            };
             std::env::var(name)
                 .ok()
                 .and_then(|v| v.trim().parse::<u64>().ok())
         };
-        let mut p = Self::default();
         if let Some(v) = var("SWARMSHOW_IOX_SPINS") {
-            p.spins = u32::try_from(v).unwrap_or(u32::MAX);
+            self.spins = u32::try_from(v).unwrap_or(u32::MAX);
         }
         if let Some(v) = var("SWARMSHOW_IOX_YIELD_US") {
-            p.yield_for = Duration::from_micros(v);
+            self.yield_for = Duration::from_micros(v);
         }
         if let Some(v) = var("SWARMSHOW_IOX_SLICE_US") {
-            p.sleep_slice = Duration::from_micros(v.clamp(1_000, 5_000));
+            self.sleep_slice = Duration::from_micros(v.clamp(1_000, 5_000));
         }
-        p
+        self
     }
 }
 

@@ -349,16 +349,24 @@ impl DroneLink for IoxDroneLink {
                 return Ok(f);
             }
             self.sleeps += 1;
-            if let Err(e) = self.wake.timed_wait(|_| {}, self.policy.sleep_slice) {
-                if self.term.check(&self.node) {
-                    return Err(TransportError::Terminated);
+            match self.wake.timed_wait(|_| {}, self.policy.sleep_slice) {
+                // Woken: the frame is most likely there; the loop polls it.
+                Ok(n) if n > 0 => {}
+                // A whole slice without a wake-up: is the plant still there?
+                Ok(_) => {
+                    if self.term.check(&self.node) {
+                        return Err(TransportError::Terminated);
+                    }
+                    self.check_plant()?;
                 }
-                return Err(transport_err("waiting for the plant's wake-up", e));
+                Err(e) => {
+                    // An interrupted wait is how a signal shows here.
+                    if self.term.check(&self.node) {
+                        return Err(TransportError::Terminated);
+                    }
+                    return Err(transport_err("waiting for the plant's wake-up", e));
+                }
             }
-            if self.term.check(&self.node) {
-                return Err(TransportError::Terminated);
-            }
-            self.check_plant()?;
         }
     }
 

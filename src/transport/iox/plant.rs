@@ -59,6 +59,9 @@ pub struct IoxPlantLink {
     /// on drop when `SWARMSHOW_IOX_STATS` is set).
     sleeps: u64,
     wakes: u64,
+    /// Time spent sending frames and collecting commands (tuning statistics).
+    send_time: Duration,
+    collect_time: Duration,
     // Declared last: dropped after every port created from it.
     node: Node<ipc::Service>,
 }
@@ -186,6 +189,8 @@ impl IoxPlantLink {
             last_tick: 0,
             sleeps: 0,
             wakes: 0,
+            send_time: Duration::ZERO,
+            collect_time: Duration::ZERO,
             topology,
             node,
         })
@@ -485,6 +490,31 @@ impl IoxPlantLink {
 
 impl PlantLink for IoxPlantLink {
     fn send_frames(&mut self, frames: &[SensorFrame]) -> Result<(), TransportError> {
+        let started = Instant::now();
+        let r = self.send_frames_inner(frames);
+        self.send_time += started.elapsed();
+        r
+    }
+
+    fn collect(
+        &mut self,
+        tick: u64,
+        alive: &[bool],
+        commands: &mut [Command],
+    ) -> Result<Vec<usize>, TransportError> {
+        let started = Instant::now();
+        let r = self.collect_inner(tick, alive, commands);
+        self.collect_time += started.elapsed();
+        r
+    }
+
+    fn finish(&mut self, tick: u64, alive: &[bool]) -> Result<(), TransportError> {
+        self.finish_inner(tick, alive)
+    }
+}
+
+impl IoxPlantLink {
+    fn send_frames_inner(&mut self, frames: &[SensorFrame]) -> Result<(), TransportError> {
         if self.term.check_now_and_then(&self.node) {
             return Err(TransportError::Terminated);
         }
@@ -510,7 +540,7 @@ impl PlantLink for IoxPlantLink {
         Ok(())
     }
 
-    fn collect(
+    fn collect_inner(
         &mut self,
         tick: u64,
         alive: &[bool],
@@ -582,7 +612,7 @@ impl PlantLink for IoxPlantLink {
         Ok(lost)
     }
 
-    fn finish(&mut self, tick: u64, alive: &[bool]) -> Result<(), TransportError> {
+    fn finish_inner(&mut self, tick: u64, alive: &[bool]) -> Result<(), TransportError> {
         self.finished = true;
         // Every drone still connected gets a stop frame, lost ones included, so a drone
         // declared lost but still running exits too.
@@ -604,8 +634,13 @@ impl Drop for IoxPlantLink {
     fn drop(&mut self) {
         if std::env::var_os("SWARMSHOW_IOX_STATS").is_some() {
             eprintln!(
-                "plant: {} ticks, {} blocking waits, {} wake-ups sent",
-                self.last_tick, self.sleeps, self.wakes
+                "plant: {} ticks, {} blocking waits, {} wake-ups sent, {:.1} µs/tick sending, \
+                 {:.1} µs/tick collecting",
+                self.last_tick,
+                self.sleeps,
+                self.wakes,
+                self.send_time.as_secs_f64() * 1e6 / self.last_tick.max(1) as f64,
+                self.collect_time.as_secs_f64() * 1e6 / self.last_tick.max(1) as f64
             );
         }
     }
