@@ -216,6 +216,23 @@ pub fn peak_rss_kb() -> Option<u64> {
 /// log and `summary.json`, and remove every resource of the run once the drones are gone.
 pub fn run_plant_process(opts: &PlantProcessOptions) -> Result<(Summary, PlantStats)> {
     iox::validate_run_id(&opts.run_id)?;
+    let flown = fly_plant(opts);
+    // Every drone has exited (finish waited for them): nothing of the run may remain,
+    // not even iceoryx2's per-prefix management segment. A drone still alive (one
+    // declared lost, or any after a failure) keeps the files; the launcher or the next
+    // run of this id cleans them. A drone that has dropped its ports may still be
+    // tearing down its node: after a good flight, give the drones a moment (bounded).
+    let started = Instant::now();
+    while let Err(IoxError::StillRunning { .. }) = iox::cleanup_run(&opts.run_id) {
+        if flown.is_err() || started.elapsed() >= Duration::from_millis(500) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    flown
+}
+
+fn fly_plant(opts: &PlantProcessOptions) -> Result<(Summary, PlantStats)> {
     let dir = RunDir {
         dir: opts.dir.clone(),
     };
@@ -276,10 +293,6 @@ pub fn run_plant_process(opts: &PlantProcessOptions) -> Result<(Summary, PlantSt
     let path = dir.dir.join("processes.json");
     let json = serde_json::to_string_pretty(&stats).unwrap_or_default();
     crate::run::write_atomic(&path, json.as_bytes())?;
-    // Every drone has exited (finish waited for them): nothing of the run may remain,
-    // not even iceoryx2's per-prefix management segment. A drone still alive (one
-    // declared lost) keeps the files; the launcher or the next run cleans them.
-    let _ = iox::cleanup_run(&opts.run_id);
     Ok((summary, stats))
 }
 
