@@ -62,6 +62,7 @@ pub struct IoxPlantLink {
     /// Time spent sending frames and collecting commands (tuning statistics).
     send_time: Duration,
     collect_time: Duration,
+    wake_time: Duration,
     // Declared last: dropped after every port created from it.
     node: Node<ipc::Service>,
 }
@@ -191,6 +192,7 @@ impl IoxPlantLink {
             wakes: 0,
             send_time: Duration::ZERO,
             collect_time: Duration::ZERO,
+            wake_time: Duration::ZERO,
             topology,
             node,
         })
@@ -533,9 +535,11 @@ impl IoxPlantLink {
         self.drain_sleepers()?;
         if std::mem::take(&mut self.sleepers) {
             self.wakes += 1;
+            let t = Instant::now();
             self.wake
                 .notify()
                 .map_err(|e| transport_err("waking the drones", e))?;
+            self.wake_time += t.elapsed();
         }
         Ok(())
     }
@@ -635,12 +639,13 @@ impl Drop for IoxPlantLink {
         if std::env::var_os("SWARMSHOW_IOX_STATS").is_some() {
             eprintln!(
                 "plant: {} ticks, {} blocking waits, {} wake-ups sent, {:.1} µs/tick sending, \
-                 {:.1} µs/tick collecting",
+                 {:.1} µs/tick collecting, {:.1} µs/tick waking",
                 self.last_tick,
                 self.sleeps,
                 self.wakes,
                 self.send_time.as_secs_f64() * 1e6 / self.last_tick.max(1) as f64,
-                self.collect_time.as_secs_f64() * 1e6 / self.last_tick.max(1) as f64
+                self.collect_time.as_secs_f64() * 1e6 / self.last_tick.max(1) as f64,
+                self.wake_time.as_secs_f64() * 1e6 / self.last_tick.max(1) as f64
             );
         }
     }
