@@ -73,6 +73,8 @@ fn run(args: Args) -> Result<()> {
         );
         return Ok(());
     }
+    // A killed launcher (or shell) must not leave the plant flying on its own.
+    launch::terminate_with_parent();
     let Some(dir) = args.dir else {
         bail!("--dir RUN_DIR is required")
     };

@@ -360,7 +360,7 @@ fn killing_the_plant_stops_every_drone_within_a_second() {
             );
             let msg = lines.join("\n");
             assert!(
-                msg.contains("plant is gone") && msg.contains("exited without sending"),
+                msg.contains("plant is gone") && msg.contains("without sending drone"),
                 "{} gave no clear message: {msg}",
                 d.name
             );

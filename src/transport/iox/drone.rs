@@ -8,11 +8,11 @@ use std::time::{Duration, Instant};
 use iceoryx2::prelude::*;
 
 use super::{
-    Backoff, DroneSleep, EvFactory, IoxError, IpcListener, IpcNotifier, Names, PLANT_NODE_NAME,
-    Phase, PlantWait, PsFactory, Pub, Result, Sub, Termination, Topology, WaitPolicy,
-    answered_event, command_limits, create_node, drone_node_name, drone_sleep_limits, list_nodes,
-    open_drone_wake, open_plant_inbox, open_pubsub, plant_wait_limits, port_err, run_config,
-    sensor_limits, share_limits, transport_err,
+    Backoff, DroneSleep, EvFactory, IoxError, IpcListener, IpcNotifier, Names, Phase, PlantWait,
+    PsFactory, Pub, Result, Sub, Termination, Topology, WaitPolicy, answered_event, command_limits,
+    create_node, drone_node_name, drone_sleep_limits, list_nodes, open_drone_wake,
+    open_plant_inbox, open_pubsub, plant_wait_limits, port_err, run_config, sensor_limits,
+    share_limits, transport_err,
 };
 use crate::msg::{Command, SensorFrame, Share};
 use crate::transport::{DroneLink, TransportError};
@@ -274,29 +274,65 @@ impl IoxDroneLink {
                 ),
             });
         }
-        if self
+        let due = self
             .last_plant_search
-            .is_none_or(|t| t.elapsed() >= FIND_PLANT_EVERY)
-        {
+            .is_none_or(|t| t.elapsed() >= FIND_PLANT_EVERY);
+        // Once frames have come, the plant has existed: a missing or dead plant node
+        // now means it is gone, not that it has yet to start.
+        let flying = self.next_tick > 0;
+        if due || flying {
             self.last_plant_search = Some(Instant::now());
             let mut publisher = None;
             self.sensor_factory.dynamic_config().list_publishers(|d| {
                 publisher = Some(d.node_id.value());
                 CallbackProgression::Stop
             });
-            if let Some(node_id) = publisher {
-                let nodes =
-                    list_nodes(&self.cfg, false).map_err(|e| transport_err("listing nodes", e))?;
-                if let Some(pid) = nodes
-                    .iter()
-                    .find(|e| e.id == node_id && e.alive && e.name == PLANT_NODE_NAME)
-                    .and_then(|e| e.pid)
-                {
-                    self.plant = Some(PlantWatch::new(pid));
+            let gone = |detail: String| TransportError::PeerGone {
+                what: "plant".into(),
+                detail,
+            };
+            let Some(node_id) = publisher else {
+                if flying {
+                    return Err(gone(format!(
+                        "its sensor publisher left without sending drone {} a stop frame",
+                        self.id
+                    )));
+                }
+                return self.startup_expired();
+            };
+            let nodes =
+                list_nodes(&self.cfg, false).map_err(|e| transport_err("listing nodes", e))?;
+            match nodes.iter().find(|e| e.id == node_id) {
+                // Alive: the publisher of our sensor service is the plant (its name is
+                // not needed; unreadable details leave the pid unknown, and then the
+                // node is looked up again on every check).
+                Some(e) if e.alive => {
+                    if let Some(pid) = e.pid {
+                        self.plant = Some(PlantWatch::new(pid));
+                    }
                     return Ok(());
                 }
+                Some(e) if !e.alive => {
+                    return Err(gone(format!(
+                        "its process{} exited without sending drone {} a stop frame",
+                        e.pid.map_or(String::new(), |p| format!(" (pid {p})")),
+                        self.id
+                    )));
+                }
+                _ if flying => {
+                    return Err(gone(format!(
+                        "its node left without sending drone {} a stop frame",
+                        self.id
+                    )));
+                }
+                _ => {}
             }
         }
+        self.startup_expired()
+    }
+
+    /// Fails once the plant has not shown up within the startup timeout.
+    fn startup_expired(&self) -> Result<(), TransportError> {
         if self.created.elapsed() >= self.startup_timeout {
             return Err(TransportError::PeerGone {
                 what: "plant".into(),
@@ -330,6 +366,11 @@ impl DroneLink for IoxDroneLink {
         let mut backoff = Backoff::new(self.policy);
         loop {
             if let Some(f) = self.poll_frame()? {
+                if self.plant.is_none() {
+                    // The plant sent this frame, so it is up: learn its pid now, while
+                    // its node is surely alive, to watch it cheaply from here on.
+                    self.check_plant()?;
+                }
                 return Ok(f);
             }
             if self.term.check_now_and_then(&self.node) {
