@@ -128,22 +128,35 @@ pub fn watchdog<T: Send + 'static>(
     match rx.recv_timeout(deadline) {
         Ok(()) => match handle.join() {
             Ok(Ok(v)) => v,
-            Ok(Err(panic)) | Err(panic) => std::panic::resume_unwind(panic),
+            Ok(Err(panic)) | Err(panic) => {
+                // A failed test must not leave its processes or shared memory behind.
+                kill_run(run_id);
+                std::panic::resume_unwind(panic)
+            }
         },
         Err(_) => {
-            let pids = run_pids(run_id);
-            for &p in &pids {
-                // SAFETY: kill(2) on processes whose command line carries this test's
-                // unique run id: only processes this test started.
-                unsafe {
-                    libc::kill(p, libc::SIGKILL);
-                }
-            }
-            std::thread::sleep(Duration::from_millis(100));
-            let _ = swarmshow::launch::cleanup_run(run_id);
+            let pids = kill_run(run_id);
             panic!("watchdog: run {run_id} still going after {deadline:?}; killed pids {pids:?}");
         }
     }
+}
+
+/// Kill every process of `run_id` by PID and remove the run's shared memory; returns
+/// the PIDs killed.
+pub fn kill_run(run_id: &str) -> Vec<i32> {
+    let pids = run_pids(run_id);
+    for &p in &pids {
+        // SAFETY: kill(2) on processes whose command line carries this test's unique
+        // run id: only processes this test started.
+        unsafe {
+            libc::kill(p, libc::SIGKILL);
+        }
+    }
+    if !pids.is_empty() {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let _ = swarmshow::launch::cleanup_run(run_id);
+    pids
 }
 
 /// PIDs of the live processes whose command line holds `--run <run_id>` (or runs this
