@@ -15,7 +15,6 @@ use clap::Parser;
 
 use swarmshow::config::Scenario;
 use swarmshow::launch::{self, LaunchError, PlantProcessOptions};
-use swarmshow::transport::iox::PlantTimeouts;
 
 #[derive(Parser)]
 #[command(
@@ -30,9 +29,10 @@ struct Args {
     /// Run directory holding scenario.toml and plan.bin.
     #[arg(long)]
     dir: Option<PathBuf>,
-    /// A drone that does not answer a tick within this is declared lost, ms.
-    #[arg(long, default_value_t = 10_000)]
-    answer_timeout_ms: u64,
+    /// A drone that does not answer a tick within this is declared lost, ms; default
+    /// the scenario's simulation.answer_timeout_ms.
+    #[arg(long)]
+    answer_timeout_ms: Option<u64>,
     /// Longest wait for every drone to report ready, ms.
     #[arg(long, default_value_t = 60_000)]
     startup_timeout_ms: u64,
@@ -81,11 +81,8 @@ fn run(args: Args) -> Result<()> {
     let opts = PlantProcessOptions {
         run_id: run_id.clone(),
         dir: dir.clone(),
-        timeouts: PlantTimeouts {
-            answer: Duration::from_millis(args.answer_timeout_ms),
-            startup: Duration::from_millis(args.startup_timeout_ms),
-            ..PlantTimeouts::default()
-        },
+        answer_timeout: args.answer_timeout_ms.map(Duration::from_millis),
+        startup_timeout: Duration::from_millis(args.startup_timeout_ms),
         progress: true,
     };
     let (summary, stats) = launch::run_plant_process(&opts)

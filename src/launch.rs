@@ -177,8 +177,11 @@ pub struct PlantProcessOptions {
     pub run_id: String,
     /// Run directory holding `scenario.toml` and `plan.bin`.
     pub dir: PathBuf,
-    /// Bounds of the plant's waits.
-    pub timeouts: PlantTimeouts,
+    /// A live drone silent for this long is declared lost; default the scenario's
+    /// `simulation.answer_timeout_ms`.
+    pub answer_timeout: Option<Duration>,
+    /// Longest wait for every drone to report ready.
+    pub startup_timeout: Duration,
     /// Draw a progress bar (only visible when stderr is a terminal).
     pub progress: bool,
 }
@@ -245,7 +248,13 @@ fn fly_plant(opts: &PlantProcessOptions) -> Result<(Summary, PlantStats)> {
         &opts.run_id,
         Topology::of(&scenario),
         WaitPolicy::plant().with_env(true),
-        opts.timeouts,
+        PlantTimeouts {
+            startup: opts.startup_timeout,
+            answer: opts
+                .answer_timeout
+                .unwrap_or(Duration::from_millis(scenario.simulation.answer_timeout_ms)),
+            ..PlantTimeouts::default()
+        },
     )?;
     let startup = link.wait_for_drones()?;
     let fds = iox::open_fds();
@@ -417,8 +426,9 @@ pub struct LaunchOptions {
     /// Where `swarmshow-plant` and `swarmshow-drone` are; default the directory of the
     /// running executable, then `SWARMSHOW_BIN_DIR`.
     pub bin_dir: Option<PathBuf>,
-    /// A drone that does not answer a tick within this is declared lost.
-    pub answer_timeout: Duration,
+    /// A drone that does not answer a tick within this is declared lost; default the
+    /// scenario's `simulation.answer_timeout_ms`.
+    pub answer_timeout: Option<Duration>,
     /// Stop every process and fail when the run takes longer (none by default).
     pub timeout: Option<Duration>,
     /// Echo the children's stderr lines, prefixed with their names.
@@ -438,7 +448,7 @@ impl LaunchOptions {
             plan: None,
             run_id: None,
             bin_dir: None,
-            answer_timeout: crate::run::DEFAULT_ANSWER_TIMEOUT,
+            answer_timeout: None,
             timeout: None,
             echo_stderr: true,
             progress: false,
@@ -769,14 +779,15 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
     let signals = StopSignals::install();
     let dir_arg = dir.dir.display().to_string();
     let mut children = Vec::with_capacity(scenario.n() + 1);
-    let plant_args = vec![
+    let mut plant_args = vec![
         "--run".to_string(),
         run_id.clone(),
         "--dir".to_string(),
         dir_arg.clone(),
-        "--answer-timeout-ms".to_string(),
-        opts.answer_timeout.as_millis().to_string(),
     ];
+    if let Some(t) = opts.answer_timeout {
+        plant_args.extend(["--answer-timeout-ms".to_string(), t.as_millis().to_string()]);
+    }
     let spawned = (|| -> Result<()> {
         children.push(spawn_child(
             "plant",

@@ -1,7 +1,8 @@
 //! Contract of the process layout (DESIGN.md §5, §6; issue 4): real `swarmshow-plant`
 //! and `swarmshow-drone` processes over real iceoryx2 shared memory fly bit for bit
 //! the flight of the threads and sequential layouts (processes == threads ==
-//! sequential, and process run A == process run B); a drone holds subscribers only for
+//! sequential, and process run A == process run B), with scheduled faults too (link
+//! faults, a frozen and a really crashing drone process); a drone holds subscribers only for
 //! its graph neighbours' share services, as iceoryx2's own listing shows; a dead plant
 //! makes every drone exit within a second with a clear message; SIGINT to the
 //! launcher stops every process; `scripts/launch.sh` flies the same flight; and no run
@@ -160,6 +161,44 @@ fn a_crashed_drone_process_is_lost_at_the_same_tick_in_every_layout() {
         );
         assert_no_leftovers(&run2);
     });
+}
+
+#[test]
+fn faulted_flight_flies_the_same_in_processes_as_in_sequential() {
+    // Link faults are applied by the receiving drone, a frozen drone is declared lost
+    // at the tick it stopped answering: the same flight in every layout.
+    let toml = format!(
+        "{}\n{}",
+        tiny_toml(300),
+        r#"
+[[faults]]
+kind = "packet_loss"
+p = 0.3
+
+[[faults]]
+kind = "delay"
+from = 0
+to = 1
+extra = 3
+ticks = [50, 150]
+both = true
+
+[[faults]]
+kind = "link_drop"
+from = 2
+to = 3
+ticks = [80, 120]
+
+[[faults]]
+kind = "freeze"
+drone = 1
+tick = 200
+"#
+    );
+    let mut s = Scenario::from_toml(&toml, "faulted tiny").expect("valid faults");
+    // The frozen drone costs one answer timeout in the process layout.
+    s.simulation.answer_timeout_ms = 300;
+    all_layouts_agree(s, "faults");
 }
 
 #[test]

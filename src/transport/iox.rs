@@ -877,7 +877,8 @@ pub struct PlantTimeouts {
     /// Longest wait for every drone to report ready (60 s: N = 256 took ≈ 4 s here).
     pub startup: Duration,
     /// A live drone that does not answer a tick within this is reported lost
-    /// ([`crate::run::DEFAULT_ANSWER_TIMEOUT`]).
+    /// ([`crate::run::DEFAULT_ANSWER_TIMEOUT`]; the plant process uses the scenario's
+    /// `simulation.answer_timeout_ms`).
     pub answer: Duration,
     /// Longest wait for the drones to exit after their stop frames (5 s).
     pub finish: Duration,
