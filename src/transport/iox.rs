@@ -53,7 +53,7 @@ use crate::config::Scenario;
 use crate::msg::MAX_DELAY_TICKS;
 
 pub use drone::IoxDroneLink;
-pub use plant::IoxPlantLink;
+pub use plant::{IoxPlantLink, Startup};
 
 /// Errors of setting up, inspecting or cleaning the iceoryx2 resources of a run.
 #[derive(Debug, thiserror::Error)]
