@@ -210,7 +210,7 @@ impl Fault {
         let (kind, rest) = text.split_once(':').unwrap_or((text, ""));
         let mut table = toml::Table::new();
         table.insert("kind".into(), toml::Value::String(kind.trim().into()));
-        for item in rest.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        for item in split_items(rest) {
             let (key, value) = item.split_once('=').unwrap_or((item, "true"));
             let key = key.trim();
             let value = value.trim();
@@ -248,6 +248,25 @@ impl Fault {
             .try_into()
             .map_err(|e: toml::de::Error| format!("`{text}`: {}", e.message()))
     }
+}
+
+/// Split `a=1,b=[1, 2],c` at the commas that are not inside brackets.
+fn split_items(text: &str) -> Vec<&str> {
+    let mut items = Vec::new();
+    let (mut depth, mut start) = (0i32, 0);
+    for (i, ch) in text.char_indices() {
+        match ch {
+            '[' => depth += 1,
+            ']' => depth -= 1,
+            ',' if depth == 0 => {
+                items.push(&text[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    items.push(&text[start..]);
+    items.into_iter().map(str::trim).filter(|s| !s.is_empty()).collect()
 }
 
 /// Check every fault against the swarm and the length of the run.
