@@ -45,7 +45,16 @@ fn main() -> ExitCode {
         startup_timeout: Duration::from_millis(args.startup_timeout_ms),
     };
     match launch::run_drone_process(&opts) {
-        Ok(DroneExit::Stopped { .. }) => ExitCode::SUCCESS,
+        Ok(DroneExit::Stopped { ticks }) => {
+            // One status line per drone: the launcher shows it, and `swarmshow bench`
+            // reads the peak RSS from it.
+            eprintln!(
+                "swarmshow-drone: drone {}: stopped after {ticks} ticks, peak RSS {} kB",
+                args.drone,
+                launch::peak_rss_kb().unwrap_or(0)
+            );
+            ExitCode::SUCCESS
+        }
         Ok(DroneExit::Frozen { tick }) => {
             eprintln!(
                 "swarmshow-drone: drone {}: frozen at tick {tick} (scheduled fault)",

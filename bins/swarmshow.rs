@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 
 use swarmshow::config::Scenario;
 use swarmshow::faults::Fault;
+use swarmshow::launch::{BenchMeasurement, LaunchError, LaunchOptions, bench_layout, launch};
 use swarmshow::run::run_in_process;
 use swarmshow::transport::Layout;
 
@@ -64,6 +65,65 @@ enum Command {
         /// `link_drop:from=2,to=3,ticks=1000..2000,both`; repeatable.
         #[arg(long = "fault", value_name = "KIND:K=V,...", value_parser = Fault::parse)]
         faults: Vec<Fault>,
+    },
+    /// Fly a scenario as real processes: one clock/plant process and one process per
+    /// drone over iceoryx2 shared memory (or, with --layout, threads or one loop).
+    ///
+    /// Exit status: 0 when the run completed and every lost drone was lost to a
+    /// scheduled fault; 3 when it completed but drones were lost to faults that were
+    /// not scheduled (a process killed from outside, a drone that stopped answering);
+    /// 1 when the run could not complete or did not start.
+    Launch {
+        /// Scenario file (TOML), e.g. config/paper.toml.
+        config: PathBuf,
+        /// Replace the scenario's drones by a generated grid formation of N drones
+        /// (4-neighbour grid graph, front row pinned).
+        #[arg(long)]
+        drones: Option<usize>,
+        /// Where the drones run.
+        #[arg(long, value_enum, default_value = "processes")]
+        layout: Layout,
+        /// Run directory to write; default runs/<scenario name>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override the scenario's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Add a fault (see `run --help`); repeatable.
+        #[arg(long = "fault", value_name = "KIND:K=V,...", value_parser = Fault::parse)]
+        faults: Vec<Fault>,
+        /// Override simulation.answer_timeout_ms: a drone silent this long is lost.
+        #[arg(long, value_name = "MS")]
+        answer_timeout_ms: Option<u64>,
+        /// Print the summary as JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Measure every layout: µs per tick, ticks per second, real-time factor,
+    /// drone-steps per second and peak memory, for generated swarms of N drones.
+    Bench {
+        /// Scenario whose world, gains and dt are used (its drones are replaced).
+        #[arg(long, default_value = "config/paper.toml")]
+        config: PathBuf,
+        /// Swarm sizes, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "4,16,64")]
+        drones: Vec<usize>,
+        /// Layouts, comma-separated.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "sequential,threads,processes"
+        )]
+        layouts: Vec<Layout>,
+        /// Ticks flown per measurement.
+        #[arg(long, default_value_t = 3000)]
+        ticks: u64,
+        /// Also write one JSON object per measurement here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Scratch directory for the benchmark runs; default runs/bench.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Metrics of a finished run, from its log: a table, or JSON for scripts.
     Analyze {
@@ -121,11 +181,54 @@ fn with_overrides(
     Ok(scenario)
 }
 
+/// The benchmark table, with the process layout's cost relative to threads.
+fn bench_table(rows: &[BenchMeasurement], dt: f64) -> String {
+    let kb = |v: Option<u64>| v.map_or("-".to_string(), |k| format!("{:.1}", k as f64 / 1024.0));
+    let mut out = format!(
+        "{:<11} {:>6} {:>10} {:>10} {:>9} {:>14} {:>12} {:>12} {:>10}\n",
+        "layout",
+        "drones",
+        "µs/tick",
+        "ticks/s",
+        "× real",
+        "drone-steps/s",
+        "plant MB",
+        "drone MB",
+        "vs threads"
+    );
+    for m in rows {
+        let threads = rows
+            .iter()
+            .find(|t| t.drones == m.drones && t.layout == "threads")
+            .map(|t| m.us_per_tick / t.us_per_tick);
+        out += &format!(
+            "{:<11} {:>6} {:>10.1} {:>10.0} {:>9.2} {:>14.0} {:>12} {:>12} {:>10}\n",
+            m.layout,
+            m.drones,
+            m.us_per_tick,
+            m.ticks_per_s,
+            m.real_time_factor,
+            m.ticks_per_s * m.drones as f64,
+            kb(m.plant_rss_kb),
+            kb(m.drone_rss_kb),
+            threads.map_or("-".to_string(), |r| format!("{r:.2}×"))
+        );
+    }
+    out += &format!(
+        "(real-time factor at dt = {} ms; memory is peak RSS)",
+        dt * 1e3
+    );
+    out
+}
+
 fn default_out(scenario: &Scenario) -> PathBuf {
     Path::new("runs").join(&scenario.name)
 }
 
-fn run(cli: Cli) -> Result<()> {
+/// Exit status of a run that completed with drones lost to unscheduled faults.
+const EXIT_UNSCHEDULED_LOSS: u8 = 3;
+
+fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Plan {
             config,
@@ -180,6 +283,104 @@ fn run(cli: Cli) -> Result<()> {
                 println!("run directory     {}", out.display());
             }
         }
+        Command::Launch {
+            config,
+            drones,
+            layout,
+            out,
+            seed,
+            faults,
+            answer_timeout_ms,
+            json,
+        } => {
+            let scenario = with_overrides(load(&config)?, seed, faults, &config)?;
+            let scheduled: Vec<u32> = scenario
+                .faults
+                .iter()
+                .filter(|f| matches!(f, Fault::Crash { .. } | Fault::Freeze { .. }))
+                .filter_map(|f| f.drone().map(|d| d as u32))
+                .collect();
+            let mut opts = LaunchOptions::new(scenario);
+            opts.drones = drones;
+            opts.layout = layout;
+            opts.out = out;
+            opts.answer_timeout = answer_timeout_ms.map(std::time::Duration::from_millis);
+            opts.progress = true;
+            let report =
+                launch(&opts).with_context(|| format!("launching {}", config.display()))?;
+            if json {
+                println!("{}", report.summary.to_json());
+            } else {
+                println!("{}", report.summary);
+                println!("run directory     {}", report.dir.display());
+                for p in &report.processes {
+                    println!("process           {p}");
+                }
+            }
+            let unscheduled: Vec<u32> = report
+                .summary
+                .lost_drones
+                .iter()
+                .copied()
+                .filter(|d| !scheduled.contains(d))
+                .collect();
+            if !unscheduled.is_empty() {
+                eprintln!(
+                    "swarmshow: the run completed, but drones {unscheduled:?} were lost to faults \
+                     that were not scheduled"
+                );
+                return Ok(ExitCode::from(EXIT_UNSCHEDULED_LOSS));
+            }
+        }
+        Command::Bench {
+            config,
+            drones,
+            layouts,
+            ticks,
+            json,
+            out,
+        } => {
+            let scenario = load(&config)?;
+            let out = out.unwrap_or_else(|| Path::new("runs").join("bench"));
+            let total = (drones.len() * layouts.len()) as u64;
+            let bar = swarmshow::run::progress_bar(total, "bench");
+            let mut rows = Vec::new();
+            for &n in &drones {
+                for &layout in &layouts {
+                    bar.set_message(format!("{} N={n}", layout.name()));
+                    let dir = out.join(format!("{}-{n}", layout.name()));
+                    let m = bench_layout(&scenario, layout, n, ticks, &dir, None)
+                        .with_context(|| format!("bench {} with {n} drones", layout.name()))?;
+                    rows.push(m);
+                    bar.inc(1);
+                }
+            }
+            bar.finish_and_clear();
+            println!("{}", bench_table(&rows, scenario.simulation.dt));
+            if let Some(p) = json {
+                let objects: Vec<serde_json::Value> = rows
+                    .iter()
+                    .map(|m| {
+                        serde_json::json!({
+                            "layout": m.layout,
+                            "drones": m.drones,
+                            "ticks": m.ticks,
+                            "us_per_tick": m.us_per_tick,
+                            "ticks_per_s": m.ticks_per_s,
+                            "real_time_factor": m.real_time_factor,
+                            "drone_steps_per_s": m.ticks_per_s * m.drones as f64,
+                            "startup_ms": m.startup_ms,
+                            "plant_fds_per_drone": m.plant_fds_per_drone,
+                            "plant_rss_kb": m.plant_rss_kb,
+                            "drone_rss_kb": m.drone_rss_kb,
+                        })
+                    })
+                    .collect();
+                let text = serde_json::to_string_pretty(&objects)?;
+                swarmshow::run::write_atomic(&p, text.as_bytes())
+                    .with_context(|| format!("writing {}", p.display()))?;
+            }
+        }
         Command::Analyze { run_dir, json } => {
             let analysis = swarmshow::analysis::analyze(&run_dir)?;
             if json {
@@ -214,15 +415,26 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
     }
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("swarmshow: error: {e:#}");
-            ExitCode::FAILURE
+            // 2: bad input; 130: interrupted; 1: the run could not complete.
+            let code = if let Some(l) = e.downcast_ref::<LaunchError>() {
+                match l.exit_code() {
+                    c @ (2 | 130) => c,
+                    _ => 1,
+                }
+            } else if e.downcast_ref::<swarmshow::config::ConfigError>().is_some() {
+                2
+            } else {
+                1
+            };
+            ExitCode::from(code)
         }
     }
 }

@@ -949,6 +949,8 @@ pub struct BenchMeasurement {
     pub plant_fds_per_drone: Option<f64>,
     /// Peak resident set of the plant process, kB.
     pub plant_rss_kb: Option<u64>,
+    /// Largest peak resident set of one drone process, kB (processes layout).
+    pub drone_rss_kb: Option<u64>,
 }
 
 /// Fly `scenario` with a generated formation of `drones` for `ticks` ticks in `layout`
@@ -966,6 +968,7 @@ pub fn bench_layout(
     let dt = s.simulation.dt;
     s.simulation.duration_s = Some(ticks as f64 * dt);
     s.simulation.log_every = ticks.max(1);
+    let mut drone_rss_kb = None;
     let (us_per_tick, ticks, startup_ms, fds, rss) = match layout {
         Layout::Processes => {
             let mut o = LaunchOptions::new(s);
@@ -973,6 +976,12 @@ pub fn bench_layout(
             o.bin_dir = bin_dir.map(Path::to_path_buf);
             o.echo_stderr = false;
             let r = launch(&o)?;
+            drone_rss_kb = r
+                .processes
+                .iter()
+                .filter(|p| p.name.starts_with("drone"))
+                .filter_map(|p| p.last_stderr.iter().rev().find_map(|l| parse_peak_rss(l)))
+                .max();
             let st = r.stats.ok_or_else(|| LaunchError::Io {
                 path: r.dir.join("processes.json").display().to_string(),
                 reason: std::io::Error::new(std::io::ErrorKind::NotFound, "no plant statistics"),
@@ -1035,5 +1044,12 @@ pub fn bench_layout(
         startup_ms,
         plant_fds_per_drone: fds,
         plant_rss_kb: rss,
+        drone_rss_kb,
     })
+}
+
+/// The `peak RSS N kB` a drone process reports in its last stderr line.
+fn parse_peak_rss(line: &str) -> Option<u64> {
+    let rest = line.split("peak RSS ").nth(1)?;
+    rest.split_whitespace().next()?.parse().ok()
 }
