@@ -266,7 +266,11 @@ fn split_items(text: &str) -> Vec<&str> {
         }
     }
     items.push(&text[start..]);
-    items.into_iter().map(str::trim).filter(|s| !s.is_empty()).collect()
+    items
+        .into_iter()
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .collect()
 }
 
 /// Check every fault against the swarm and the length of the run.
