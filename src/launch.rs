@@ -725,6 +725,36 @@ fn exits(children: &[Supervised]) -> Vec<ProcessExit> {
     children.iter().filter_map(|c| c.exit.clone()).collect()
 }
 
+/// `drone I` for every drone the plant declared lost, from the `summary.json` it
+/// wrote after a completed flight; empty when there is none.
+fn lost_drone_names(summary: &Path) -> Vec<String> {
+    read_summary(summary)
+        .map(|s| s.lost_drones.iter().map(|d| format!("drone {d}")).collect())
+        .unwrap_or_default()
+}
+
+/// Once the plant has exited after a completed flight, a drone it declared lost must
+/// not outlive the run: one that never answers again (stopped, hung) cannot act on its
+/// stop frame, so after [`LOST_GRACE`] it is killed by PID and reaped here.
+fn kill_lost_drones(children: &mut [Supervised], summary: &Path) {
+    if !children[0].exit.as_ref().is_some_and(ProcessExit::success) {
+        return;
+    }
+    let lost = lost_drone_names(summary);
+    for c in children.iter_mut().skip(1) {
+        if lost.contains(&c.name) && !c.poll() {
+            c.signal(libc::SIGKILL);
+            if let Ok(status) = c.child.wait() {
+                c.record(status);
+            }
+        }
+    }
+}
+
+/// How long a drone the plant declared lost may outlive the plant: a frozen one still
+/// acts on its stop frame and exits by itself; one that cannot (stopped) is killed.
+const LOST_GRACE: Duration = Duration::from_millis(500);
+
 /// How long drones may outlive a plant that has exited before they are stopped (they
 /// notice a dead plant within about a second).
 const DRONE_GRACE: Duration = Duration::from_secs(5);
@@ -820,6 +850,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
     }
 
     let mut plant_exited_at: Option<Instant> = None;
+    let mut lost_killed = false;
     let mut outcome: Option<LaunchError> = None;
     loop {
         let mut all_done = true;
@@ -850,6 +881,10 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
         }
         if children[0].exit.is_some() {
             let at = *plant_exited_at.get_or_insert_with(Instant::now);
+            if !lost_killed && at.elapsed() >= LOST_GRACE {
+                lost_killed = true;
+                kill_lost_drones(&mut children, &dir.summary());
+            }
             if at.elapsed() >= DRONE_GRACE {
                 stop_all(&mut children, Duration::from_secs(2));
                 break;
@@ -889,9 +924,12 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
                     if p.name == format!("drone {drone}"))
             })
     };
+    // A drone the plant declared lost (killed from outside, or stopped and then killed
+    // here) is a loss the summary reports, not a failure of the run.
+    let lost = lost_drone_names(&dir.summary());
     let failed: Vec<ProcessExit> = processes
         .iter()
-        .filter(|p| !p.success() && !scheduled_crash(p))
+        .filter(|p| !p.success() && !scheduled_crash(p) && !lost.contains(&p.name))
         .cloned()
         .collect();
     if !failed.is_empty() {

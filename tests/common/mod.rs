@@ -269,3 +269,60 @@ pub fn wait_until(what: &str, bound: Duration, mut cond: impl FnMut() -> bool) {
         std::thread::sleep(Duration::from_millis(10));
     }
 }
+
+/// The arguments of a live process, or `None` when it is gone.
+pub fn cmdline(pid: i32) -> Option<Vec<String>> {
+    let raw = std::fs::read(format!("/proc/{pid}/cmdline")).ok()?;
+    Some(
+        raw.split(|&b| b == 0)
+            .filter(|a| !a.is_empty())
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect(),
+    )
+}
+
+/// The value following `flag` in a process's arguments.
+pub fn arg_after(args: &[String], flag: &str) -> Option<String> {
+    args.windows(2).find(|w| w[0] == flag).map(|w| w[1].clone())
+}
+
+/// The run id a launcher (PID `parent`) gave its children, read from the `--run`
+/// argument of a live child of it; `None` before the children exist.
+pub fn run_id_of_children(parent: i32) -> Option<String> {
+    let dir = std::fs::read_dir("/proc").ok()?;
+    for e in dir.flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+            continue;
+        };
+        // Fields after the command name: state, ppid, ...
+        let ppid = stat
+            .rsplit(')')
+            .next()
+            .and_then(|r| r.split_whitespace().nth(1))
+            .and_then(|p| p.parse::<i32>().ok());
+        if ppid == Some(parent)
+            && let Some(run) = cmdline(pid).and_then(|a| arg_after(&a, "--run"))
+        {
+            return Some(run);
+        }
+    }
+    None
+}
+
+/// The PID of drone `i` of run `run_id` (a live `swarmshow-drone --run ID --drone I`).
+pub fn drone_pid(run_id: &str, i: usize) -> Option<i32> {
+    run_pids(run_id).into_iter().find(|&p| {
+        cmdline(p).is_some_and(|a| {
+            arg_after(&a, "--run").as_deref() == Some(run_id)
+                && arg_after(&a, "--drone") == Some(i.to_string())
+        })
+    })
+}
+
+/// Whether PID `pid` exists at all (a zombie counts: it has not been reaped).
+pub fn pid_exists(pid: i32) -> bool {
+    Path::new(&format!("/proc/{pid}")).exists()
+}
