@@ -6,7 +6,10 @@
 //! refused with the file named; `plot_run` writes every SVG with axes and legends; and
 //! `compare` flies the same table twice, with verdicts that follow their rules.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::TempDir;
+use std::path::Path;
 
 use swarmshow::analysis::compare::compare;
 use swarmshow::analysis::report::{Intruder, analyze_data};
@@ -22,23 +25,6 @@ fn config(name: &str) -> Scenario {
         .join("config")
         .join(name);
     Scenario::load(&path).expect("config file is valid")
-}
-
-/// A fresh directory for one test, removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("swarmshow-an-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        Self(p)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
 }
 
 // --- constructed logs --------------------------------------------------------------

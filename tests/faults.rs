@@ -4,7 +4,10 @@
 //! the swarm stays safe under 30 % packet loss, and the loss of the only pinned drone
 //! is reported and behaves as config/faults/crash_pinned.toml documents.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::TempDir;
+use std::path::Path;
 
 use swarmshow::analysis::Summary;
 use swarmshow::config::Scenario;
@@ -15,23 +18,6 @@ use swarmshow::transport::Layout;
 
 fn scenario(rel: &str) -> Scenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).expect("valid scenario")
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> Self {
-        let p =
-            std::env::temp_dir().join(format!("swarmshow-faults-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        Self(p)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
 }
 
 fn fly(s: &Scenario, layout: Layout, dir: &TempDir) -> Summary {

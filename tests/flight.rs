@@ -3,7 +3,10 @@
 //! function of its scenario and seed (run A == run B, sequential == threads, bit for
 //! bit), and another seed gives another flight.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::TempDir;
+use std::path::Path;
 
 use swarmshow::analysis::Summary;
 use swarmshow::config::Scenario;
@@ -14,23 +17,6 @@ use swarmshow::transport::Layout;
 fn paper() -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper.toml");
     Scenario::load(&path).expect("config/paper.toml is valid")
-}
-
-/// A fresh directory for one test's run, removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("swarmshow-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        Self(p)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
 }
 
 fn fly(s: &Scenario, layout: Layout, dir: &TempDir) -> Summary {

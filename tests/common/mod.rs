@@ -326,3 +326,22 @@ pub fn drone_pid(run_id: &str, i: usize) -> Option<i32> {
 pub fn pid_exists(pid: i32) -> bool {
     Path::new(&format!("/proc/{pid}")).exists()
 }
+
+/// A fresh scratch directory for one test, removed when dropped (for the tests that
+/// fly in process and need no run id).
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    /// `<tmp>/swarmshow-<name>-<pid>`, emptied first.
+    pub fn new(name: &str) -> Self {
+        let p = std::env::temp_dir().join(format!("swarmshow-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        Self(p)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
