@@ -429,7 +429,13 @@ fn main() -> ExitCode {
                     c @ (2 | 130) => c,
                     _ => 1,
                 }
-            } else if e.downcast_ref::<swarmshow::config::ConfigError>().is_some() {
+            } else if e.downcast_ref::<swarmshow::config::ConfigError>().is_some()
+                || e.downcast_ref::<swarmshow::config::Invalid>().is_some()
+                || matches!(
+                    e.downcast_ref::<swarmshow::run::RunError>(),
+                    Some(swarmshow::run::RunError::Invalid(_))
+                )
+            {
                 2
             } else {
                 1

@@ -140,7 +140,9 @@ impl LaunchError {
             | LaunchError::Interrupted { .. } => 130,
             LaunchError::Transport(TransportError::PeerGone { .. })
             | LaunchError::Run(RunError::Transport(TransportError::PeerGone { .. })) => 3,
-            LaunchError::Config(_) | LaunchError::Invalid { .. } => 2,
+            LaunchError::Config(_)
+            | LaunchError::Invalid { .. }
+            | LaunchError::Run(RunError::Invalid(_)) => 2,
             _ => 1,
         }
     }

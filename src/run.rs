@@ -59,7 +59,10 @@ pub struct RunDir {
 
 impl RunDir {
     /// Create `dir` (and parents) and write the scenario and the plan into it.
+    /// Faults scheduled after the last tick are refused here, before any file is
+    /// written or any process started.
     pub fn create(dir: &Path, scenario: &Scenario, plan: &Plan) -> Result<Self, RunError> {
+        check_faults(scenario, tick_count(scenario, plan))?;
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         let rd = Self {
             dir: dir.to_path_buf(),
@@ -137,6 +140,18 @@ pub fn plan_scenario(scenario: &Scenario, progress: bool) -> Result<Plan, PlanEr
     plan
 }
 
+/// Check the scenario's faults against the number of ticks actually flown (known only
+/// once the leader's path, and so the duration, is planned).
+fn check_faults(scenario: &Scenario, ticks: u64) -> Result<(), RunError> {
+    crate::faults::validate(
+        &scenario.faults,
+        &scenario.graph(),
+        Some(ticks),
+        scenario.simulation.comm_delay_ticks,
+    )
+    .map_err(|e| RunError::Invalid(format!("{e}")))
+}
+
 /// Number of ticks a scenario flies with a given plan.
 pub fn tick_count(scenario: &Scenario, plan: &Plan) -> u64 {
     (scenario.duration(plan.duration()) / scenario.simulation.dt).ceil() as u64
@@ -166,13 +181,7 @@ impl Flight {
     ) -> Result<Self, RunError> {
         let ticks = tick_count(scenario, &plan);
         let sim = &scenario.simulation;
-        crate::faults::validate(
-            &scenario.faults,
-            &scenario.graph(),
-            Some(ticks),
-            sim.comm_delay_ticks,
-        )
-        .map_err(|e| RunError::Invalid(e.to_string()))?;
+        check_faults(scenario, ticks)?;
         let header = LogHeader {
             scenario_toml: scenario.to_toml(),
             seed: sim.seed,

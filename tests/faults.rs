@@ -160,3 +160,32 @@ fn losing_the_only_pinned_drone_is_reported_and_the_rest_coast_together() {
     assert!(relative < 0.3, "relative formation error {relative} m");
     assert!(summary.final_formation_error_m > 1.0, "{summary}");
 }
+
+#[test]
+fn a_bad_fault_on_the_command_line_is_refused_before_flying() {
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper.toml");
+    let dir = TempDir::new("bad-fault");
+    for (fault, field) in [
+        ("crash:drone=9,tick=10", "faults[0].drone"),
+        ("crash:drone=1,tick=99999999", "faults[0].tick"),
+        ("packet_loss:p=1.5", "faults[0].p"),
+        ("link_drop:from=0,to=0,ticks=1..2", "faults[0].from"),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmshow"))
+            .args(["run", paper.to_str().expect("utf-8 path"), "--out"])
+            .arg(&dir.0)
+            .args(["--fault", fault])
+            .output()
+            .expect("swarmshow runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{fault}: {stderr}");
+        assert!(
+            stderr.contains(field),
+            "{fault}: message does not name {field}: {stderr}"
+        );
+        assert!(
+            !dir.0.join("log.bin").exists(),
+            "{fault}: a log was written"
+        );
+    }
+}
