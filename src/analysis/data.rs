@@ -12,54 +12,14 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
-
 use super::report::{AnalysisError, Result};
 use crate::Vec3;
 use crate::config::{Scenario, v3};
-use crate::log::{Event, EventKind, LogFrame, RunLog};
+use crate::log::{LogFrame, RunLog};
 use crate::planning::{PathSample, Plan};
 
-/// The plant's own metrics over every tick, read from `summary.json`.
-///
-/// Only the fields the analysis uses are read, so a summary written by a newer version
-/// with more fields still loads.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct EveryTick {
-    /// Minimum distance between two drone centres, m.
-    pub min_separation_m: f64,
-    /// The pair `[i, j]` at the minimum separation.
-    pub min_separation_pair: [u32; 2],
-    /// Time of the minimum separation, s.
-    pub min_separation_t_s: f64,
-    /// Minimum signed clearance to an obstacle surface, m (absent without obstacles).
-    pub min_obstacle_clearance_m: Option<f64>,
-    /// Entries into d ≤ R_s, drone–drone and drone–obstacle together.
-    pub rs_violations: u64,
-    /// Ticks with at least one pair within R_s.
-    pub rs_violation_ticks: u64,
-    /// RMS formation error of live drones after `settle_s`, m.
-    pub rms_formation_error_m: f64,
-    /// Every event of the run.
-    #[serde(default)]
-    pub events: Vec<Event>,
-}
-
-impl EveryTick {
-    /// Entries into R_s between two drones (proximity events of that kind).
-    pub fn drone_violations(&self) -> u64 {
-        self.count(EventKind::DroneProximity)
-    }
-
-    /// Entries into R_s of an obstacle surface.
-    pub fn obstacle_violations(&self) -> u64 {
-        self.count(EventKind::ObstacleProximity)
-    }
-
-    fn count(&self, kind: EventKind) -> u64 {
-        self.events.iter().filter(|e| e.kind == kind).count() as u64
-    }
-}
+/// The plant's own metrics over every tick: its `summary.json`.
+pub type EveryTick = crate::analysis::Summary;
 
 /// A flight ready for analysis: the log with the scenario and plan that produced it.
 #[derive(Debug, Clone)]

@@ -4,7 +4,7 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
-use crate::log::Event;
+use crate::log::{Event, EventKind};
 
 /// The outcome of one flight.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,6 +71,20 @@ pub struct Connectivity {
 }
 
 impl Summary {
+    /// Entries into R_s between two drones (proximity events of that kind).
+    pub fn drone_violations(&self) -> u64 {
+        self.count(EventKind::DroneProximity)
+    }
+
+    /// Entries into R_s of an obstacle surface.
+    pub fn obstacle_violations(&self) -> u64 {
+        self.count(EventKind::ObstacleProximity)
+    }
+
+    fn count(&self, kind: EventKind) -> u64 {
+        self.events.iter().filter(|e| e.kind == kind).count() as u64
+    }
+
     /// Write as pretty JSON.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_default()
