@@ -72,7 +72,8 @@ enum Command {
     /// Exit status: 0 when the run completed and every lost drone was lost to a
     /// scheduled fault; 3 when it completed but drones were lost to faults that were
     /// not scheduled (a process killed from outside, a drone that stopped answering);
-    /// 1 when the run could not complete or did not start.
+    /// 1 when the run could not complete; 2 for bad input (nothing is flown); 130 when
+    /// interrupted (every child is stopped and the shared memory removed).
     Launch {
         /// Scenario file (TOML), e.g. config/paper.toml.
         config: PathBuf,
