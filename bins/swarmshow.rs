@@ -10,7 +10,6 @@ use clap::{Parser, Subcommand};
 use swarmshow::config::Scenario;
 use swarmshow::faults::Fault;
 use swarmshow::launch::{BenchMeasurement, LaunchError, LaunchOptions, bench_layout, launch};
-use swarmshow::run::run_in_process;
 use swarmshow::transport::Layout;
 
 #[derive(Parser)]
@@ -45,14 +44,15 @@ enum Command {
         #[arg(long)]
         seed: Option<u64>,
     },
-    /// Fly a scenario in this process and write its run directory.
+    /// Fly a scenario and write its run directory: in this process by default (one
+    /// loop, or threads); `--layout processes` is `swarmshow launch`.
     Run {
         /// Scenario file (TOML), e.g. config/paper.toml.
         config: PathBuf,
         /// Run directory to write; default runs/<scenario name>.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// In-process layout: one loop, or one thread per drone.
+        /// Where the drones run.
         #[arg(long, value_enum, default_value = "sequential")]
         layout: Layout,
         /// Override the scenario's seed.
@@ -222,8 +222,57 @@ fn bench_table(rows: &[BenchMeasurement], dt: f64) -> String {
     out
 }
 
-fn default_out(scenario: &Scenario) -> PathBuf {
-    Path::new("runs").join(&scenario.name)
+/// `run` and `launch`: fly a scenario in `layout` and print its summary. The exit
+/// status tells a completed run with drones lost to unscheduled faults apart.
+#[allow(clippy::too_many_arguments)]
+fn fly(
+    config: &Path,
+    drones: Option<usize>,
+    layout: Layout,
+    out: Option<PathBuf>,
+    seed: Option<u64>,
+    faults: Vec<Fault>,
+    answer_timeout_ms: Option<u64>,
+    json: bool,
+) -> Result<ExitCode> {
+    let scenario = with_overrides(load(config)?, seed, faults, config)?;
+    let scheduled: Vec<u32> = scenario
+        .faults
+        .iter()
+        .filter(|f| matches!(f, Fault::Crash { .. } | Fault::Freeze { .. }))
+        .filter_map(|f| f.drone().map(|d| d as u32))
+        .collect();
+    let mut opts = LaunchOptions::new(scenario);
+    opts.drones = drones;
+    opts.layout = layout;
+    opts.out = out;
+    opts.answer_timeout = answer_timeout_ms.map(std::time::Duration::from_millis);
+    opts.progress = true;
+    let report = launch(&opts).with_context(|| format!("flying {}", config.display()))?;
+    if json {
+        println!("{}", report.summary.to_json());
+    } else {
+        println!("{}", report.summary);
+        println!("run directory     {}", report.dir.display());
+        for p in &report.processes {
+            println!("process           {p}");
+        }
+    }
+    let unscheduled: Vec<u32> = report
+        .summary
+        .lost_drones
+        .iter()
+        .copied()
+        .filter(|d| !scheduled.contains(d))
+        .collect();
+    if !unscheduled.is_empty() {
+        eprintln!(
+            "swarmshow: the run completed, but drones {unscheduled:?} were lost to faults that \
+             were not scheduled"
+        );
+        return Ok(ExitCode::from(EXIT_UNSCHEDULED_LOSS));
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Exit status of a run that completed with drones lost to unscheduled faults.
@@ -272,18 +321,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             seed,
             json,
             faults,
-        } => {
-            let scenario = with_overrides(load(&config)?, seed, faults, &config)?;
-            let out = out.unwrap_or_else(|| default_out(&scenario));
-            let summary = run_in_process(&scenario, None, layout, &out, true)
-                .with_context(|| format!("flying {}", config.display()))?;
-            if json {
-                println!("{}", summary.to_json());
-            } else {
-                println!("{summary}");
-                println!("run directory     {}", out.display());
-            }
-        }
+        } => return fly(&config, None, layout, out, seed, faults, None, json),
         Command::Launch {
             config,
             drones,
@@ -294,44 +332,16 @@ fn run(cli: Cli) -> Result<ExitCode> {
             answer_timeout_ms,
             json,
         } => {
-            let scenario = with_overrides(load(&config)?, seed, faults, &config)?;
-            let scheduled: Vec<u32> = scenario
-                .faults
-                .iter()
-                .filter(|f| matches!(f, Fault::Crash { .. } | Fault::Freeze { .. }))
-                .filter_map(|f| f.drone().map(|d| d as u32))
-                .collect();
-            let mut opts = LaunchOptions::new(scenario);
-            opts.drones = drones;
-            opts.layout = layout;
-            opts.out = out;
-            opts.answer_timeout = answer_timeout_ms.map(std::time::Duration::from_millis);
-            opts.progress = true;
-            let report =
-                launch(&opts).with_context(|| format!("launching {}", config.display()))?;
-            if json {
-                println!("{}", report.summary.to_json());
-            } else {
-                println!("{}", report.summary);
-                println!("run directory     {}", report.dir.display());
-                for p in &report.processes {
-                    println!("process           {p}");
-                }
-            }
-            let unscheduled: Vec<u32> = report
-                .summary
-                .lost_drones
-                .iter()
-                .copied()
-                .filter(|d| !scheduled.contains(d))
-                .collect();
-            if !unscheduled.is_empty() {
-                eprintln!(
-                    "swarmshow: the run completed, but drones {unscheduled:?} were lost to faults \
-                     that were not scheduled"
-                );
-                return Ok(ExitCode::from(EXIT_UNSCHEDULED_LOSS));
-            }
+            return fly(
+                &config,
+                drones,
+                layout,
+                out,
+                seed,
+                faults,
+                answer_timeout_ms,
+                json,
+            );
         }
         Command::Bench {
             config,
