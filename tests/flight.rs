@@ -115,3 +115,20 @@ fn another_seed_gives_another_hash() {
         fly(&other, Layout::Sequential, &b).hash
     );
 }
+
+#[test]
+fn a_single_drone_flight_round_trips_its_summary() {
+    // With one drone there is no pair: the minimum separation is infinite, which JSON
+    // cannot hold. summary.json must still read back (the launcher reads it).
+    let mut s = short(paper())
+        .with_generated_swarm(1)
+        .expect("one drone is valid");
+    s.simulation.log_every = 100;
+    let dir = TempDir::new("single");
+    let flown = fly(&s, Layout::Sequential, &dir);
+    assert!(flown.min_separation_m.is_infinite());
+    let text = std::fs::read_to_string(dir.0.join("summary.json")).expect("summary");
+    let back: Summary = serde_json::from_str(&text).expect("summary.json reads back");
+    assert_eq!(back.hash, flown.hash);
+    assert!(back.min_separation_m.is_infinite());
+}

@@ -25,7 +25,9 @@ pub struct Summary {
     pub drones: u32,
     /// Simulated time, s.
     pub duration_s: f64,
-    /// Minimum distance between two drone centres, m.
+    /// Minimum distance between two drone centres, m (null in JSON with a single
+    /// drone, where it is infinite).
+    #[serde(deserialize_with = "null_as_infinity")]
     pub min_separation_m: f64,
     /// The pair `[i, j]` at the minimum separation.
     pub min_separation_pair: [u32; 2],
@@ -53,6 +55,11 @@ pub struct Summary {
     pub connectivity: Vec<Connectivity>,
     /// Every event of the run, in tick order.
     pub events: Vec<Event>,
+}
+
+/// serde_json writes a non-finite float as null; read it back as +∞.
+fn null_as_infinity<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }
 
 /// The communication graph of the live drones at one moment.
@@ -104,14 +111,18 @@ impl fmt::Display for Summary {
             self.drones, self.ticks, self.duration_s, self.seed
         )?;
         writeln!(f, "state hash        {}", self.hash)?;
-        writeln!(
-            f,
-            "min separation    {:.3} m (drones {} and {}, t = {:.2} s)",
-            self.min_separation_m,
-            self.min_separation_pair[0],
-            self.min_separation_pair[1],
-            self.min_separation_t_s
-        )?;
+        if self.min_separation_m.is_finite() {
+            writeln!(
+                f,
+                "min separation    {:.3} m (drones {} and {}, t = {:.2} s)",
+                self.min_separation_m,
+                self.min_separation_pair[0],
+                self.min_separation_pair[1],
+                self.min_separation_t_s
+            )?;
+        } else {
+            writeln!(f, "min separation    - (a single drone)")?;
+        }
         match self.min_obstacle_clearance_m {
             Some(c) => writeln!(f, "min clearance     {c:.3} m to an obstacle surface")?,
             None => writeln!(f, "min clearance     no obstacles")?,
