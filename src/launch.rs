@@ -1037,28 +1037,14 @@ pub fn bench_layout(
         Layout::Threads | Layout::Sequential => {
             let plan = plan_scenario(&s, false)?;
             let dir = RunDir::create(out, &s, &plan)?;
-            let plan = Arc::new(plan);
-            let nodes: Vec<DroneNode> = (0..s.n())
-                .map(|i| DroneNode::new(&s, plan.clone(), i))
-                .collect();
-            let flight = Flight::new(&s, plan, layout, &dir)?;
-            let ticks = flight.ticks();
+            let ticks = crate::run::tick_count(&s, &plan);
             let t0 = Instant::now();
+            // Time from the first finished tick, so thread start-up is not counted.
             let mut first: Option<Instant> = None;
             let mut progress = |_: u64, _: u64| {
                 first.get_or_insert_with(Instant::now);
             };
-            if layout == Layout::Threads {
-                let mut link = crate::transport::local::ThreadedSwarm::spawn(
-                    nodes,
-                    crate::run::DEFAULT_ANSWER_TIMEOUT,
-                )
-                .map_err(io_err(Path::new("drone threads")))?;
-                flight.fly(&mut link, &dir, &mut progress)?;
-            } else {
-                let mut link = crate::transport::sequential::SequentialLink::new(nodes);
-                flight.fly(&mut link, &dir, &mut progress)?;
-            }
+            crate::run::fly_in_process(&s, plan, layout, &dir, &mut progress)?;
             let end = Instant::now();
             let from = first.unwrap_or(t0);
             let per = if ticks > 1 {

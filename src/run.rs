@@ -412,12 +412,7 @@ pub fn run_in_process(
         None => plan_scenario(scenario, progress)?,
     };
     let dir = RunDir::create(out, scenario, &plan)?;
-    let plan = Arc::new(plan);
-    let nodes: Vec<DroneNode> = (0..scenario.n())
-        .map(|i| DroneNode::new(scenario, plan.clone(), i))
-        .collect();
-    let flight = Flight::new(scenario, plan, layout, &dir)?;
-    let bar = progress.then(|| progress_bar(flight.ticks(), "flying"));
+    let bar = progress.then(|| progress_bar(tick_count(scenario, &plan), "flying"));
     let mut report = |done: u64, total: u64| {
         if let Some(b) = &bar
             && (done % 256 == 0 || done == total)
@@ -425,25 +420,40 @@ pub fn run_in_process(
             b.set_position(done);
         }
     };
-    let summary = match layout {
+    let summary = fly_in_process(scenario, plan, layout, &dir, &mut report)?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(summary)
+}
+
+/// Fly `scenario` along `plan` into the run directory `dir` (already created) in the
+/// `sequential` or `threads` layout; `progress(done, total)` is called every tick.
+pub fn fly_in_process(
+    scenario: &Scenario,
+    plan: Plan,
+    layout: Layout,
+    dir: &RunDir,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Summary, RunError> {
+    let plan = Arc::new(plan);
+    let nodes: Vec<DroneNode> = (0..scenario.n())
+        .map(|i| DroneNode::new(scenario, plan.clone(), i))
+        .collect();
+    let flight = Flight::new(scenario, plan, layout, dir)?;
+    match layout {
         Layout::Sequential => {
             let mut link = SequentialLink::new(nodes);
-            flight.fly(&mut link, &dir, &mut report)?
+            flight.fly(&mut link, dir, progress)
         }
         Layout::Threads => {
             let timeout = Duration::from_millis(scenario.simulation.answer_timeout_ms);
             let mut link =
                 ThreadedSwarm::spawn(nodes, timeout).map_err(io_err(Path::new("drone threads")))?;
-            flight.fly(&mut link, &dir, &mut report)?
+            flight.fly(&mut link, dir, progress)
         }
-        Layout::Processes => {
-            return Err(RunError::Unsupported(
-                "the processes layout is started by `swarmshow launch`".into(),
-            ));
-        }
-    };
-    if let Some(b) = bar {
-        b.finish_and_clear();
+        Layout::Processes => Err(RunError::Unsupported(
+            "the processes layout is started by `swarmshow launch`".into(),
+        )),
     }
-    Ok(summary)
 }
