@@ -25,6 +25,26 @@ struct Cli {
     command: Command,
 }
 
+/// What `run` and `launch` share.
+#[derive(clap::Args)]
+struct FlightArgs {
+    /// Scenario file (TOML), e.g. config/paper.toml.
+    config: PathBuf,
+    /// Run directory to write; default runs/<scenario name>.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Add a fault, e.g. `crash:drone=3,tick=1500` or
+    /// `link_drop:from=2,to=3,ticks=1000..2000,both`; repeatable.
+    #[arg(long = "fault", value_name = "KIND:K=V,...", value_parser = Fault::parse)]
+    faults: Vec<Fault>,
+    /// Print the summary as JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Plan the virtual leader's path (Q-learning or A*, then a B-spline) and report it.
@@ -47,24 +67,11 @@ enum Command {
     /// Fly a scenario and write its run directory: in this process by default (one
     /// loop, or threads); `--layout processes` is `swarmshow launch`.
     Run {
-        /// Scenario file (TOML), e.g. config/paper.toml.
-        config: PathBuf,
-        /// Run directory to write; default runs/<scenario name>.
-        #[arg(long)]
-        out: Option<PathBuf>,
+        #[command(flatten)]
+        flight: FlightArgs,
         /// Where the drones run.
         #[arg(long, value_enum, default_value = "sequential")]
         layout: Layout,
-        /// Override the scenario's seed.
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Print the summary as JSON instead of a table.
-        #[arg(long)]
-        json: bool,
-        /// Add a fault, e.g. `crash:drone=3,tick=1500` or
-        /// `link_drop:from=2,to=3,ticks=1000..2000,both`; repeatable.
-        #[arg(long = "fault", value_name = "KIND:K=V,...", value_parser = Fault::parse)]
-        faults: Vec<Fault>,
     },
     /// Fly a scenario as real processes: one clock/plant process and one process per
     /// drone over iceoryx2 shared memory (or, with --layout, threads or one loop).
@@ -75,30 +82,18 @@ enum Command {
     /// 1 when the run could not complete; 2 for bad input (nothing is flown); 130 when
     /// interrupted (every child is stopped and the shared memory removed).
     Launch {
-        /// Scenario file (TOML), e.g. config/paper.toml.
-        config: PathBuf,
+        #[command(flatten)]
+        flight: FlightArgs,
+        /// Where the drones run.
+        #[arg(long, value_enum, default_value = "processes")]
+        layout: Layout,
         /// Replace the scenario's drones by a generated grid formation of N drones
         /// (4-neighbour grid graph, front row pinned).
         #[arg(long)]
         drones: Option<usize>,
-        /// Where the drones run.
-        #[arg(long, value_enum, default_value = "processes")]
-        layout: Layout,
-        /// Run directory to write; default runs/<scenario name>.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Override the scenario's seed.
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Add a fault (see `run --help`); repeatable.
-        #[arg(long = "fault", value_name = "KIND:K=V,...", value_parser = Fault::parse)]
-        faults: Vec<Fault>,
         /// Override simulation.answer_timeout_ms: a drone silent this long is lost.
         #[arg(long, value_name = "MS")]
         answer_timeout_ms: Option<u64>,
-        /// Print the summary as JSON instead of a table.
-        #[arg(long)]
-        json: bool,
     },
     /// Measure every layout: µs per tick, ticks per second, real-time factor,
     /// drone-steps per second and peak memory, for generated swarms of N drones.
@@ -224,17 +219,20 @@ fn bench_table(rows: &[BenchMeasurement], dt: f64) -> String {
 
 /// `run` and `launch`: fly a scenario in `layout` and print its summary. The exit
 /// status tells a completed run with drones lost to unscheduled faults apart.
-#[allow(clippy::too_many_arguments)]
 fn fly(
-    config: &Path,
-    drones: Option<usize>,
+    args: FlightArgs,
     layout: Layout,
-    out: Option<PathBuf>,
-    seed: Option<u64>,
-    faults: Vec<Fault>,
+    drones: Option<usize>,
     answer_timeout_ms: Option<u64>,
-    json: bool,
 ) -> Result<ExitCode> {
+    let FlightArgs {
+        config,
+        out,
+        seed,
+        faults,
+        json,
+    } = args;
+    let config = config.as_path();
     let scenario = with_overrides(load(config)?, seed, faults, config)?;
     let scheduled: Vec<u32> = scenario
         .faults
@@ -314,35 +312,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 println!("CSV written to        {}", p.display());
             }
         }
-        Command::Run {
-            config,
-            out,
-            layout,
-            seed,
-            json,
-            faults,
-        } => return fly(&config, None, layout, out, seed, faults, None, json),
+        Command::Run { flight, layout } => return fly(flight, layout, None, None),
         Command::Launch {
-            config,
-            drones,
+            flight,
             layout,
-            out,
-            seed,
-            faults,
+            drones,
             answer_timeout_ms,
-            json,
-        } => {
-            return fly(
-                &config,
-                drones,
-                layout,
-                out,
-                seed,
-                faults,
-                answer_timeout_ms,
-                json,
-            );
-        }
+        } => return fly(flight, layout, drones, answer_timeout_ms),
         Command::Bench {
             config,
             drones,
