@@ -132,3 +132,18 @@ fn a_single_drone_flight_round_trips_its_summary() {
     assert_eq!(back.hash, flown.hash);
     assert!(back.min_separation_m.is_infinite());
 }
+
+#[test]
+fn a_flight_shorter_than_the_settling_time_round_trips_its_summary() {
+    // No settled samples: the settled RMS is NaN, written as null, read back as NaN.
+    let mut s = paper();
+    s.simulation.duration_s = Some(1.0);
+    s.simulation.settle_s = 5.0;
+    let dir = TempDir::new("unsettled");
+    let flown = fly(&s, Layout::Sequential, &dir);
+    assert!(flown.rms_formation_error_m.is_nan());
+    let text = std::fs::read_to_string(dir.0.join("summary.json")).expect("summary");
+    let back: Summary = serde_json::from_str(&text).expect("summary.json reads back");
+    assert!(back.rms_formation_error_m.is_nan());
+    assert_eq!(back.hash, flown.hash);
+}

@@ -39,9 +39,13 @@ pub struct Summary {
     pub rs_violations: u64,
     /// Ticks with at least one pair within R_s.
     pub rs_violation_ticks: u64,
-    /// RMS formation error |P_i − P_i^d| of live drones after `settle_s`, m.
+    /// RMS formation error |P_i − P_i^d| of live drones after `settle_s`, m (null in
+    /// JSON, NaN here, when the run ends before `settle_s`).
+    #[serde(deserialize_with = "null_as_nan")]
     pub rms_formation_error_m: f64,
-    /// RMS formation error of live drones over the whole run, m.
+    /// RMS formation error of live drones over the whole run, m (null/NaN when no
+    /// drone was ever alive at a recorded tick).
+    #[serde(deserialize_with = "null_as_nan")]
     pub rms_formation_error_whole_m: f64,
     /// Largest formation error of a live drone after `settle_s`, m.
     pub max_formation_error_settled_m: f64,
@@ -60,6 +64,11 @@ pub struct Summary {
 /// serde_json writes a non-finite float as null; read it back as +∞.
 fn null_as_infinity<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+}
+
+/// serde_json writes NaN as null; read it back as NaN.
+fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// The communication graph of the live drones at one moment.
