@@ -13,27 +13,22 @@
 //! | `swarmshow/R/sensor/i`       | pub/sub  | plant            | drone i                 |
 //! | `swarmshow/R/share/i`        | pub/sub  | drone i          | graph neighbours of i   |
 //! | `swarmshow/R/command/i`      | pub/sub  | drone i          | plant                   |
-//! | `swarmshow/R/plant_wait`     | pub/sub  | plant            | every drone             |
-//! | `swarmshow/R/drone_sleep`    | pub/sub  | every drone      | plant                   |
-//! | `swarmshow/R/drone_wake`     | event    | plant            | every drone             |
-//! | `swarmshow/R/plant_inbox`    | event    | every drone      | plant                   |
+//! | `swarmshow_R_bell` (/dev/shm) | futexes | see [`bell`]     | see [`bell`]            |
 //!
-//! Waiting is adaptive and bounded: a waiter polls its subscribers, spins briefly, then
-//! yields, and only then blocks on an event in slices of a few milliseconds, polling the
-//! subscribers again after every slice, so a lost wake-up costs one slice and never a
-//! hang. Events are sent only to a side that said it is about to block, and saying so
-//! is a shared-memory sample, not a system call: a drone that blocks for a frame first
-//! publishes a [`DroneSleep`], and the plant, finding one after its next frames,
-//! notifies `drone_wake`; a plant that blocks for commands first publishes a
-//! [`PlantWait`], and a drone that finds one for the tick it just answered notifies
-//! `plant_inbox`. In the steady state (everyone answers within the yield phase) a tick
-//! costs no system call for events at all.
+//! The two events of the lockstep, "tick ready" and "commands ready", are futex words
+//! in the run's [`bell`] segment: the plant wakes every sleeping drone with one system
+//! call after a tick's frames, and only the drone that gives the last expected answer
+//! wakes the plant. Waiting is adaptive and bounded: a waiter polls its subscribers,
+//! spins briefly, may yield, and only then blocks on the bell in slices of a few
+//! milliseconds, polling the subscribers again after every slice, so a lost wake-up
+//! costs one slice and never a hang.
 //!
 //! Startup barrier: the plant checks, through iceoryx2's own listing of ports and nodes,
 //! that every drone holds its ports — and that the subscribers of each share service
 //! belong to exactly the publisher's graph neighbours — before it sends tick 0 (history
 //! is 0: a sample sent before its subscriber exists is lost).
 
+pub mod bell;
 mod drone;
 mod plant;
 
@@ -42,12 +37,10 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::config::Config;
 use iceoryx2::node::NodeView;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe as ps_factory};
+use iceoryx2::service::port_factory::publish_subscribe as ps_factory;
 
 use crate::config::Scenario;
 use crate::msg::MAX_DELAY_TICKS;
@@ -190,8 +183,6 @@ const INSPECTOR_SLACK: usize = 2;
 const SENSOR_BUFFER: usize = 4;
 /// Commands the plant can have queued per drone (one per tick, plus stale ones).
 const COMMAND_BUFFER: usize = 4;
-/// [`PlantWait`] samples a drone can have queued.
-const PLANT_WAIT_BUFFER: usize = 4;
 
 /// File descriptors the plant holds per drone, with margin: measured 15–17 per drone
 /// for N = 4, 16, 64 (the prototype's 975 fds at N = 64 are ≈ 15 per drone). Used to
@@ -200,30 +191,6 @@ pub const PLANT_FDS_PER_DRONE: u64 = 20;
 /// Fixed file descriptors of the plant (std streams, log, iceoryx2's own files).
 pub const PLANT_FDS_BASE: u64 = 64;
 
-/// The plant tells the drones it is about to block waiting for the commands of `tick`:
-/// a drone that answers that tick afterwards must wake it.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[repr(C)]
-#[type_name("swarmshow::iox::PlantWait")]
-pub struct PlantWait {
-    /// The tick whose commands the plant is waiting for.
-    pub tick: u64,
-}
-
-/// A drone tells the plant it is about to block waiting for the frame of `tick`: the
-/// plant must notify `drone_wake` after sending it.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
-#[repr(C)]
-#[type_name("swarmshow::iox::DroneSleep")]
-pub struct DroneSleep {
-    /// The tick of the awaited frame.
-    pub tick: u64,
-    /// The sleeping drone.
-    pub drone: u32,
-    /// Padding, always zero.
-    pub _pad: u32,
-}
-
 /// How a waiter spends its time before blocking (DESIGN.md §6: spin briefly, then
 /// `yield_now`, then bounded blocking waits that fall back to polling).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -231,29 +198,33 @@ pub struct WaitPolicy {
     /// Busy polls with a spin hint before yielding (20). Spinning collapses once
     /// processes outnumber cores, so this stays short.
     pub spins: u32,
-    /// How long to poll with `yield_now` before blocking ([`WaitPolicy::drone`]: 20 µs,
+    /// How long to poll with `yield_now` before blocking ([`WaitPolicy::drone`]: 5 ms,
     /// [`WaitPolicy::plant`]: 2 ms).
     pub yield_for: Duration,
-    /// One bounded blocking wait on an event; the subscribers are polled after each
+    /// One bounded blocking wait on the [`bell`]; the subscribers are polled after each
     /// (2 ms, inside DESIGN.md's 1–5 ms).
     pub sleep_slice: Duration,
 }
 
 impl WaitPolicy {
-    /// A drone's policy: a 20 µs yield, then blocking. With more drone processes than
-    /// cores, every drone still yielding after its answer burns CPU the others need
-    /// (measured on 2 cores: N × yield time per tick); blocking frees it.
+    /// A drone's policy: yield for up to 5 ms, then block in slices. In a running swarm
+    /// the next frame comes well within 5 ms, so drones never block and no core ever
+    /// goes idle. On this project's 2-core machines waking a task on an idle core costs
+    /// ≈ 12 µs (`perf bench sched pipe`: 2.3 µs per round trip on one core, 24.6 µs
+    /// across the two), which is more than the yields cost: measured with `swarmshow
+    /// bench` (3000 ticks, plant policy as below), a 20 µs yield gave 33.5 / 176 / 1017
+    /// µs per tick at N = 4 / 16 / 64, a 5 ms yield 27.9 / 133 / 838.
     pub fn drone() -> Self {
         Self {
             spins: 20,
-            yield_for: Duration::from_micros(20),
+            yield_for: Duration::from_millis(5),
             sleep_slice: Duration::from_millis(2),
         }
     }
 
-    /// The plant's policy: a 2 ms yield, then blocking. The plant is one process, and
-    /// its yields hand the CPU to the drones it waits for; blocking would cost an
-    /// event round trip per drone (measured best of 50 µs..2 ms on 2 cores, N = 16, 64).
+    /// The plant's policy: a 2 ms yield, then blocking. Its yields hand the CPU to the
+    /// drones it waits for; blocking at once cost 8–32 % more per tick at N = 64..4
+    /// (with the drone policy above).
     pub fn plant() -> Self {
         Self {
             yield_for: Duration::from_millis(2),
@@ -428,18 +399,6 @@ impl Names {
     fn command(&self, i: usize) -> String {
         format!("swarmshow/{}/command/{i}", self.run)
     }
-    fn plant_wait(&self) -> String {
-        format!("swarmshow/{}/plant_wait", self.run)
-    }
-    fn drone_sleep(&self) -> String {
-        format!("swarmshow/{}/drone_sleep", self.run)
-    }
-    fn drone_wake(&self) -> String {
-        format!("swarmshow/{}/drone_wake", self.run)
-    }
-    fn plant_inbox(&self) -> String {
-        format!("swarmshow/{}/plant_inbox", self.run)
-    }
 }
 
 /// Node name of drone `i`.
@@ -450,22 +409,9 @@ pub fn drone_node_name(i: usize) -> String {
 /// Node name of the plant.
 pub const PLANT_NODE_NAME: &str = "plant";
 
-/// Event ids on `plant_inbox`: `i` = drone i answered while the plant waits,
-/// `N` = a notifier died (iceoryx2's notifier-dead event, fired by the cleanup of a
-/// dead drone's node).
-fn answered_event(i: usize) -> EventId {
-    EventId::new(i)
-}
-fn dead_event(n: usize) -> EventId {
-    EventId::new(n)
-}
-
 type PsFactory<T> = ps_factory::PortFactory<ipc::Service, T, ()>;
-type EvFactory = event_factory::PortFactory<ipc::Service>;
 type Pub<T> = Publisher<ipc::Service, T, ()>;
 type Sub<T> = Subscriber<ipc::Service, T, ()>;
-type IpcNotifier = Notifier<ipc::Service>;
-type IpcListener = Listener<ipc::Service>;
 
 /// Limits of one publish/subscribe service.
 #[derive(Debug, Clone, Copy)]
@@ -512,47 +458,6 @@ fn open_pubsub<T: std::fmt::Debug + ZeroCopySend + 'static>(
             // Creation by another process in flight: retry, bounded.
             Err(e) if started.elapsed() < OPEN_RETRY_FOR => {
                 let _ = e;
-                std::thread::sleep(Duration::from_millis(2));
-            }
-            Err(e) => {
-                return Err(IoxError::Service {
-                    service: name.to_string(),
-                    detail: format!("{e:?}"),
-                });
-            }
-        }
-    }
-}
-
-/// Open or create an event service with explicit limits.
-fn open_event(
-    node: &Node<ipc::Service>,
-    name: &str,
-    notifiers: usize,
-    listeners: usize,
-    max_event_id: usize,
-    dead: Option<EventId>,
-) -> Result<EvFactory> {
-    let sname = service_name(name)?;
-    let started = Instant::now();
-    loop {
-        let mut b = node
-            .service_builder(&sname)
-            .event()
-            .max_notifiers(notifiers.max(1))
-            .max_listeners(listeners.max(1))
-            .max_nodes(notifiers + listeners + INSPECTOR_SLACK)
-            .event_id_max_value(max_event_id)
-            .disable_notifier_created_event()
-            .disable_notifier_dropped_event()
-            .disable_deadline();
-        b = match dead {
-            Some(id) => b.notifier_dead_event(id),
-            None => b.disable_notifier_dead_event(),
-        };
-        match b.open_or_create() {
-            Ok(f) => return Ok(f),
-            Err(_) if started.elapsed() < OPEN_RETRY_FOR => {
                 std::thread::sleep(Duration::from_millis(2));
             }
             Err(e) => {
@@ -917,31 +822,6 @@ fn command_limits() -> PsLimits {
         publishers: 1,
         subscribers: 1,
         buffer: COMMAND_BUFFER,
-    }
-}
-
-fn plant_wait_limits(n: usize) -> PsLimits {
-    PsLimits {
-        publishers: 1,
-        subscribers: n,
-        buffer: PLANT_WAIT_BUFFER,
-    }
-}
-
-fn open_drone_wake(node: &Node<ipc::Service>, names: &Names, n: usize) -> Result<EvFactory> {
-    open_event(node, &names.drone_wake(), 1, n, 1, None)
-}
-
-fn open_plant_inbox(node: &Node<ipc::Service>, names: &Names, n: usize) -> Result<EvFactory> {
-    open_event(node, &names.plant_inbox(), n, 1, n, Some(dead_event(n)))
-}
-
-/// One sample per drone connection is enough: a drone announces again every slice.
-fn drone_sleep_limits(n: usize) -> PsLimits {
-    PsLimits {
-        publishers: n,
-        subscribers: 1,
-        buffer: 2,
     }
 }
 

@@ -7,12 +7,11 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 
+use super::bell::{Bell, Rung};
 use super::{
-    Backoff, DroneSleep, EvFactory, IoxError, IpcListener, IpcNotifier, Names, Phase, PlantWait,
-    PsFactory, Pub, Result, Sub, Termination, Topology, WaitPolicy, answered_event, command_limits,
-    create_node, drone_node_name, drone_sleep_limits, list_nodes, open_drone_wake,
-    open_plant_inbox, open_pubsub, plant_wait_limits, port_err, run_config, sensor_limits,
-    share_limits, transport_err,
+    Backoff, IoxError, Names, Phase, PsFactory, Pub, Result, Sub, Termination, Topology,
+    WaitPolicy, command_limits, create_node, drone_node_name, list_nodes, open_pubsub, port_err,
+    run_config, sensor_limits, share_limits, transport_err,
 };
 use crate::msg::{Command, SensorFrame, Share};
 use crate::transport::{DroneLink, TransportError};
@@ -70,18 +69,14 @@ pub struct IoxDroneLink {
     neighbour_subs: Vec<Sub<Share>>,
     _command_factory: PsFactory<Command>,
     command_pub: Pub<Command>,
-    _wait_factory: PsFactory<PlantWait>,
-    plant_wait: Sub<PlantWait>,
-    _sleep_factory: PsFactory<DroneSleep>,
-    sleep_pub: Pub<DroneSleep>,
-    _wake_factory: EvFactory,
-    wake: IpcListener,
-    _inbox_factory: EvFactory,
-    inbox: IpcNotifier,
+    bell: Bell,
     policy: WaitPolicy,
     startup_timeout: Duration,
     /// Lowest tick a frame may carry; older frames are stale duplicates.
     next_tick: u64,
+    /// The bell's count of frames posted to this drone when the subscriber was last
+    /// found empty: while it is unchanged there is nothing to poll.
+    seen_posted: u32,
     plant: Option<PlantWatch>,
     last_plant_search: Option<Instant>,
     created: Instant,
@@ -117,7 +112,6 @@ impl IoxDroneLink {
         policy: WaitPolicy,
         startup_timeout: Duration,
     ) -> Result<Self> {
-        let n = topology.n();
         let cfg = run_config(run_id)?;
         let name = drone_node_name(id);
         for e in list_nodes(&cfg, false)? {
@@ -173,32 +167,10 @@ impl IoxDroneLink {
             .create()
             .map_err(|e| port_err(&sname, "the publisher", e))?;
 
-        let sname = names.plant_wait();
-        let wait_factory = open_pubsub::<PlantWait>(&node, &sname, plant_wait_limits(n))?;
-        let plant_wait = wait_factory
-            .subscriber_builder()
-            .create()
-            .map_err(|e| port_err(&sname, "the subscriber", e))?;
-
-        let sname = names.drone_sleep();
-        let sleep_factory = open_pubsub::<DroneSleep>(&node, &sname, drone_sleep_limits(n))?;
-        let sleep_pub = sleep_factory
-            .publisher_builder()
-            .create()
-            .map_err(|e| port_err(&sname, "the publisher", e))?;
-        let wake_factory = open_drone_wake(&node, &names, n)?;
-        let wake = wake_factory
-            .listener_builder()
-            .create()
-            .map_err(|e| port_err(&names.drone_wake(), "the listener", e))?;
-        let inbox_factory = open_plant_inbox(&node, &names, n)?;
-        let inbox = inbox_factory
-            .notifier_builder()
-            .default_event_id(answered_event(id))
-            .create()
-            .map_err(|e| port_err(&names.plant_inbox(), "the notifier", e))?;
+        let bell = Bell::open(run_id)?;
+        let seen_posted = bell.frames_posted(id);
         // A hint for the plant's startup barrier; it polls the ports anyway.
-        let _ = inbox.notify();
+        bell.wake_plant();
 
         Ok(Self {
             run: run_id.to_string(),
@@ -212,17 +184,12 @@ impl IoxDroneLink {
             neighbour_subs,
             _command_factory: command_factory,
             command_pub,
-            _wait_factory: wait_factory,
-            plant_wait,
-            _sleep_factory: sleep_factory,
-            sleep_pub,
-            _wake_factory: wake_factory,
-            wake,
-            _inbox_factory: inbox_factory,
-            inbox,
+            bell,
             policy,
             startup_timeout,
             next_tick: 0,
+            // Not what the bell says: the first look polls.
+            seen_posted: seen_posted.wrapping_sub(1),
             plant: None,
             last_plant_search: None,
             created: Instant::now(),
@@ -258,6 +225,20 @@ impl IoxDroneLink {
                 Err(e) => return Err(transport_err("receiving a sensor frame", e)),
             }
         }
+    }
+
+    /// The next frame, polling the subscriber only when the bell says the plant has
+    /// posted a frame since the subscriber was last found empty (or when `force`).
+    fn look(&mut self, force: bool) -> Result<Option<SensorFrame>, TransportError> {
+        let posted = self.bell.frames_posted(self.id);
+        if !force && posted == self.seen_posted {
+            return Ok(None);
+        }
+        let f = self.poll_frame()?;
+        if f.is_none() {
+            self.seen_posted = posted;
+        }
+        Ok(f)
     }
 
     /// Fails when the plant is gone, or never came within the startup timeout.
@@ -365,7 +346,7 @@ impl DroneLink for IoxDroneLink {
     fn recv_frame(&mut self) -> Result<SensorFrame, TransportError> {
         let mut backoff = Backoff::new(self.policy);
         loop {
-            if let Some(f) = self.poll_frame()? {
+            if let Some(f) = self.look(false)? {
                 if self.plant.is_none() {
                     // The plant sent this frame, so it is up: learn its pid now, while
                     // its node is surely alive, to watch it cheaply from here on.
@@ -379,33 +360,28 @@ impl DroneLink for IoxDroneLink {
             if backoff.step() != Phase::Sleep {
                 continue;
             }
-            // About to block: tell the plant first, then look once more, so a frame sent
-            // before the plant saw the announcement is not slept through.
-            let _ = self.sleep_pub.send_copy(DroneSleep {
-                tick: self.next_tick,
-                drone: self.id as u32,
-                _pad: 0,
-            });
-            if let Some(f) = self.poll_frame()? {
+            // Read the word, then look once more: frames sent after the read change the
+            // word and end the wait at once; frames sent before it are found here.
+            let seen = self.bell.frame_gen();
+            if let Some(f) = self.look(true)? {
                 return Ok(f);
             }
             self.sleeps += 1;
-            match self.wake.timed_wait(|_| {}, self.policy.sleep_slice) {
-                // Woken: the frame is most likely there; the loop polls it.
-                Ok(n) if n > 0 => {}
-                // A whole slice without a wake-up: is the plant still there?
-                Ok(_) => {
+            match self.bell.drone_wait(seen, self.policy.sleep_slice) {
+                // Rung: the frame is most likely there; the loop polls it.
+                Rung::Woken => {}
+                // A whole slice without a frame: is the plant still there?
+                Rung::TimedOut => {
                     if self.term.check(&self.node) {
                         return Err(TransportError::Terminated);
                     }
                     self.check_plant()?;
                 }
-                Err(e) => {
-                    // An interrupted wait is how a signal shows here.
+                // A signal: SIGINT/SIGTERM end the drone, anything else is ignored.
+                Rung::Interrupted => {
                     if self.term.check(&self.node) {
                         return Err(TransportError::Terminated);
                     }
-                    return Err(transport_err("waiting for the plant's wake-up", e));
                 }
             }
         }
@@ -441,16 +417,8 @@ impl DroneLink for IoxDroneLink {
                 detail: format!("the command of drone {} reached no subscriber", self.id),
             });
         }
-        // Is the plant blocking for this very tick? Then it must be woken.
-        if self.plant_wait.has_samples().unwrap_or(true) {
-            let mut newest = None;
-            while let Ok(Some(s)) = self.plant_wait.receive() {
-                newest = Some(s.tick);
-            }
-            if newest == Some(command.tick) {
-                self.plant_wakes += 1;
-                let _ = self.inbox.notify();
-            }
+        if self.bell.answered() {
+            self.plant_wakes += 1;
         }
         Ok(())
     }

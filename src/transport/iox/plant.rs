@@ -5,12 +5,11 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 
+use super::bell::{Bell, Rung};
 use super::{
-    Backoff, DroneSleep, EvFactory, IoxError, IpcListener, IpcNotifier, Names, NodeEntry,
-    PLANT_NODE_NAME, Phase, PlantTimeouts, PlantWait, PsFactory, Pub, Result, Sub, Termination,
-    Topology, WaitPolicy, command_limits, create_node, dead_event, drone_of_name,
-    drone_sleep_limits, list_nodes, open_drone_wake, open_plant_inbox, open_pubsub,
-    plant_wait_limits, port_err, run_config, sensor_limits, service_name, transport_err,
+    Backoff, IoxError, Names, NodeEntry, PLANT_NODE_NAME, Phase, PlantTimeouts, PsFactory, Pub,
+    Result, Sub, Termination, Topology, WaitPolicy, command_limits, create_node, drone_of_name,
+    list_nodes, open_pubsub, port_err, run_config, sensor_limits, service_name, transport_err,
 };
 use crate::msg::{Command, SensorFrame, Share};
 use crate::transport::{PlantLink, TransportError};
@@ -18,6 +17,10 @@ use crate::transport::{PlantLink, TransportError};
 /// How often a waiting plant asks iceoryx2 which drone nodes have died (listing every
 /// node costs about a millisecond at N = 64, so not on every slice).
 const LIVENESS_EVERY: Duration = Duration::from_millis(20);
+
+/// How often a yielding plant polls the command subscribers although the bell's answer
+/// count says some are still missing (the count is a hint, not a guarantee).
+const POLL_EVERY: Duration = Duration::from_micros(200);
 
 /// How often the startup barrier looks at the ports.
 const BARRIER_POLL: Duration = Duration::from_millis(5);
@@ -32,14 +35,7 @@ pub struct IoxPlantLink {
     sensor_pubs: Vec<Pub<SensorFrame>>,
     commands: Vec<PsFactory<Command>>,
     command_subs: Vec<Sub<Command>>,
-    _wait_factory: PsFactory<PlantWait>,
-    wait_pub: Pub<PlantWait>,
-    sleep_factory: PsFactory<DroneSleep>,
-    sleep_sub: Sub<DroneSleep>,
-    wake_factory: EvFactory,
-    wake: IpcNotifier,
-    inbox_factory: EvFactory,
-    inbox: IpcListener,
+    bell: Bell,
     policy: WaitPolicy,
     timeouts: PlantTimeouts,
     /// iceoryx2 node id of each drone, learned at the barrier.
@@ -47,10 +43,6 @@ pub struct IoxPlantLink {
     received: Vec<bool>,
     /// Drones whose last frame reached no subscriber: their process is gone.
     unreachable: Vec<bool>,
-    /// A drone announced it is about to block for a frame.
-    sleepers: bool,
-    /// A notifier of `plant_inbox` died (iceoryx2's notifier-dead event).
-    notifier_died: bool,
     term: Termination,
     finished: bool,
     /// Tick of the last frames sent.
@@ -139,29 +131,7 @@ impl IoxPlantLink {
             );
             commands.push(f);
         }
-        let name = names.plant_wait();
-        let wait_factory = open_pubsub::<PlantWait>(&node, &name, plant_wait_limits(n))?;
-        let wait_pub = wait_factory
-            .publisher_builder()
-            .create()
-            .map_err(|e| port_err(&name, "the publisher", e))?;
-        let name = names.drone_sleep();
-        let sleep_factory = open_pubsub::<DroneSleep>(&node, &name, drone_sleep_limits(n))?;
-        let sleep_sub = sleep_factory
-            .subscriber_builder()
-            .create()
-            .map_err(|e| port_err(&name, "the subscriber", e))?;
-        let wake_factory = open_drone_wake(&node, &names, n)?;
-        let wake = wake_factory
-            .notifier_builder()
-            .default_event_id(EventId::new(0))
-            .create()
-            .map_err(|e| port_err(&names.drone_wake(), "the notifier", e))?;
-        let inbox_factory = open_plant_inbox(&node, &names, n)?;
-        let inbox = inbox_factory
-            .listener_builder()
-            .create()
-            .map_err(|e| port_err(&names.plant_inbox(), "the listener", e))?;
+        let bell = Bell::open(run_id)?;
         Ok(Self {
             run: run_id.to_string(),
             cfg,
@@ -170,21 +140,12 @@ impl IoxPlantLink {
             sensor_pubs,
             commands,
             command_subs,
-            _wait_factory: wait_factory,
-            wait_pub,
-            sleep_factory,
-            sleep_sub,
-            wake_factory,
-            wake,
-            inbox_factory,
-            inbox,
+            bell,
             policy,
             timeouts,
             drone_nodes: vec![None; n],
             received: vec![false; n],
             unreachable: vec![false; n],
-            sleepers: false,
-            notifier_died: false,
             term,
             finished: false,
             last_tick: 0,
@@ -235,9 +196,6 @@ impl IoxPlantLink {
                 let (missing, nodes, pids) = self.identity_check(&shares)?;
                 if missing.is_empty() {
                     self.drone_nodes = nodes;
-                    // The drones have been blocking for frame 0 and their announcements
-                    // were drained here: wake them all with it.
-                    self.sleepers = true;
                     return Ok(Startup {
                         waited: started.elapsed(),
                         drone_pids: pids,
@@ -253,8 +211,9 @@ impl IoxPlantLink {
                     });
                 }
             }
-            // Drones notify the inbox when their ports are up; the timeout keeps polling.
-            let _ = self.inbox.timed_wait(|_| {}, BARRIER_POLL);
+            // Drones ring the plant when their ports are up; the timeout keeps polling.
+            let seen = self.bell.plant_seq();
+            let _ = self.bell.plant_wait(seen, BARRIER_POLL);
         }
     }
 
@@ -268,9 +227,7 @@ impl IoxPlantLink {
                     d.number_of_publishers() == 1
                         && d.number_of_subscribers() == self.topology.neighbours[i].len()
                 })
-        }) && self.wake_factory.dynamic_config().number_of_listeners() == n
-            && self.sleep_factory.dynamic_config().number_of_publishers() == n
-            && self.inbox_factory.dynamic_config().number_of_notifiers() == n
+        })
     }
 
     /// Which drones do not yet hold every port they must, by node identity; an error
@@ -370,39 +327,12 @@ impl IoxPlantLink {
             subs.sort_unstable();
             ready[i] &= *subs == self.topology.neighbours[i];
         }
-        let mut listens = vec![false; n];
-        self.wake_factory.dynamic_config().list_listeners(|d| {
-            if let Some(i) = drone_of(d.node_id.value()) {
-                listens[i] = true;
-            }
-            CallbackProgression::Continue
-        });
-        let mut notifies = vec![false; n];
-        self.inbox_factory.dynamic_config().list_notifiers(|d| {
-            if let Some(i) = drone_of(d.node_id.value()) {
-                notifies[i] = true;
-            }
-            CallbackProgression::Continue
-        });
-        let missing: Vec<usize> = (0..n)
-            .filter(|&i| !(ready[i] && listens[i] && notifies[i]))
-            .collect();
+        let missing: Vec<usize> = (0..n).filter(|&i| !ready[i]).collect();
         Ok((
             missing,
             node_of.iter().map(|e| e.map(|e| e.id)).collect(),
             node_of.iter().map(|e| e.and_then(|e| e.pid)).collect(),
         ))
-    }
-
-    /// Whether a drone announced it blocks for a frame since the last look.
-    fn drain_sleepers(&mut self) -> Result<(), TransportError> {
-        loop {
-            match self.sleep_sub.receive() {
-                Ok(Some(_)) => self.sleepers = true,
-                Ok(None) => return Ok(()),
-                Err(e) => return Err(transport_err("receiving sleep announcements", e)),
-            }
-        }
     }
 
     /// Poll the command subscribers of the drones still missing at `tick`.
@@ -446,7 +376,7 @@ impl IoxPlantLink {
     }
 
     /// Drones among `missing` whose process is gone: their node is dead (its stale
-    /// resources are cleaned, which fires the notifier-dead event) or no longer listed.
+    /// resources are cleaned) or no longer listed.
     fn gone(&self, missing: &[usize]) -> Result<Vec<usize>, TransportError> {
         let nodes = list_nodes(&self.cfg, true).map_err(|e| transport_err("listing nodes", e))?;
         Ok(missing
@@ -464,7 +394,7 @@ impl IoxPlantLink {
             // A drone without a subscriber any more is gone already.
             let _ = p.send_copy(SensorFrame::stop(tick, i as u32));
         }
-        let _ = self.wake.notify();
+        self.bell.ring_drones();
     }
 
     /// Wait, bounded, until the drones in `which` have dropped their sensor
@@ -520,25 +450,28 @@ impl IoxPlantLink {
         if self.term.check_now_and_then(&self.node) {
             return Err(TransportError::Terminated);
         }
+        // Armed before the first frame goes out: no answer can come earlier.
+        self.bell.expect_answers(frames.len());
+        let mut unanswerable = 0;
         for f in frames {
             let i = f.drone as usize;
             match self.sensor_pubs[i].send_copy(*f) {
-                Ok(0) => self.unreachable[i] = true,
-                Ok(_) => {}
+                // Nobody will answer it: the drone is declared lost in `collect`.
+                Ok(0) => {
+                    self.unreachable[i] = true;
+                    unanswerable += 1;
+                }
+                Ok(_) => self.bell.posted(i),
                 Err(e) => return Err(transport_err(&format!("sending the frame of drone {i}"), e)),
             }
             self.last_tick = f.tick;
         }
-        // A drone that announced it blocks after this check re-polls its subscriber
-        // before blocking and finds the frame: the announcement and the frame cannot
-        // both be missed.
-        self.drain_sleepers()?;
-        if std::mem::take(&mut self.sleepers) {
+        if unanswerable > 0 {
+            self.bell.forget_answers(unanswerable);
+        }
+        let t = Instant::now();
+        if self.bell.ring_drones() {
             self.wakes += 1;
-            let t = Instant::now();
-            self.wake
-                .notify()
-                .map_err(|e| transport_err("waking the drones", e))?;
             self.wake_time += t.elapsed();
         }
         Ok(())
@@ -559,12 +492,19 @@ impl IoxPlantLink {
             .filter(|&i| alive[i] && !self.unreachable[i])
             .collect();
         let mut backoff = Backoff::new(self.policy);
-        let mut announced = false;
         let mut last_liveness = Instant::now();
+        let mut last_poll: Option<Instant> = None;
         loop {
-            self.poll(tick, &mut missing, commands)?;
-            if missing.is_empty() {
-                break;
+            // Polling every missing drone's subscriber touches pages of each of their
+            // services; while yielding, look at the bell's answer count instead, and
+            // poll when it says all are in (or now and then, in case a count is off).
+            let due = last_poll.is_none_or(|t| t.elapsed() >= POLL_EVERY);
+            if due || self.bell.answers_complete() {
+                last_poll = Some(Instant::now());
+                self.poll(tick, &mut missing, commands)?;
+                if missing.is_empty() {
+                    break;
+                }
             }
             if self.term.check_now_and_then(&self.node) {
                 return Err(TransportError::Terminated);
@@ -572,33 +512,25 @@ impl IoxPlantLink {
             if backoff.step() != Phase::Sleep {
                 continue;
             }
-            if !announced {
-                // Drones that answer after this see it and wake the plant; those that
-                // answered before are found by the poll right after.
-                announced = true;
-                self.wait_pub
-                    .send_copy(PlantWait { tick })
-                    .map_err(|e| transport_err("announcing the plant's wait", e))?;
-                continue;
+            // Read the word, then poll once more: an answer completed after the read
+            // changes the word and ends the wait at once; one before it is found here.
+            let seen = self.bell.plant_seq();
+            self.poll(tick, &mut missing, commands)?;
+            if missing.is_empty() {
+                break;
             }
             self.sleeps += 1;
-            let mut died = false;
-            let r = self
-                .inbox
-                .timed_wait(|a| died |= a.id == dead_event(n), self.policy.sleep_slice);
-            self.notifier_died |= died;
-            if matches!(r, Ok(k) if k > 0) {
-                backoff.rearm();
-            }
-            if let Err(e) = r {
-                // An interrupted wait is how a signal shows here.
-                if self.term.check(&self.node) {
-                    return Err(TransportError::Terminated);
+            match self.bell.plant_wait(seen, self.policy.sleep_slice) {
+                Rung::Woken => backoff.rearm(),
+                Rung::TimedOut => {}
+                // A signal: SIGINT/SIGTERM end the run, anything else is ignored.
+                Rung::Interrupted => {
+                    if self.term.check(&self.node) {
+                        return Err(TransportError::Terminated);
+                    }
                 }
-                return Err(transport_err("waiting on the plant inbox", e));
             }
-            if std::mem::take(&mut self.notifier_died) || last_liveness.elapsed() >= LIVENESS_EVERY
-            {
+            if last_liveness.elapsed() >= LIVENESS_EVERY {
                 last_liveness = Instant::now();
                 self.poll(tick, &mut missing, commands)?;
                 for i in self.gone(&missing)? {
