@@ -13,12 +13,14 @@
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
-use swarmshow::transport::iox::bell::{Bell, bell_name};
+use swarmshow::transport::iox::bell::{Bell, Rung, bell_name};
 
 const SLICE: Duration = Duration::from_millis(2);
 
-/// One drone: wait for each of `ticks` rings, answer each.
+/// One drone: wait for each of `ticks` rings, answer each. A drone process whose
+/// parent has gone exits instead of waiting for rings that will never come.
 fn drone(run: &str, ticks: u64) {
+    let parent = std::os::unix::process::parent_id();
     let bell = Bell::open(run).expect("open the bell");
     let mut seen = bell.frame_gen();
     bell.wake_plant();
@@ -29,7 +31,11 @@ fn drone(run: &str, ticks: u64) {
                 seen = g;
                 break;
             }
-            bell.drone_wait(seen, SLICE);
+            if bell.drone_wait(seen, SLICE) == Rung::TimedOut
+                && std::os::unix::process::parent_id() != parent
+            {
+                return;
+            }
         }
         bell.answered();
     }

@@ -184,9 +184,10 @@ const SENSOR_BUFFER: usize = 4;
 /// Commands the plant can have queued per drone (one per tick, plus stale ones).
 const COMMAND_BUFFER: usize = 4;
 
-/// File descriptors the plant holds per drone, with margin: measured 15–17 per drone
-/// for N = 4, 16, 64 (the prototype's 975 fds at N = 64 are ≈ 15 per drone). Used to
-/// refuse an N the RLIMIT_NOFILE cannot carry.
+/// File descriptors the plant holds per drone, with margin: measured 8.4 per drone at
+/// N = 64 (542 fds) since the wake-ups moved to the [`bell`], 15–17 with iceoryx2 event
+/// services (the prototype's 975 fds at N = 64). Used to refuse an N the RLIMIT_NOFILE
+/// cannot carry.
 pub const PLANT_FDS_PER_DRONE: u64 = 20;
 /// Fixed file descriptors of the plant (std streams, log, iceoryx2's own files).
 pub const PLANT_FDS_BASE: u64 = 64;
