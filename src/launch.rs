@@ -207,6 +207,16 @@ pub struct PlantStats {
     pub plant_fds_per_drone: Option<f64>,
     /// Peak resident set of the plant, kB.
     pub plant_rss_kb: Option<u64>,
+    /// Blocking waits the plant entered while collecting commands.
+    #[serde(default)]
+    pub blocking_waits: u64,
+    /// Of those, waits that ended by their slice, without a wake-up: each one a wake-up
+    /// that was lost or never due, recovered by polling.
+    #[serde(default)]
+    pub slice_timeouts: u64,
+    /// Wake-ups the plant sent to sleeping drones.
+    #[serde(default)]
+    pub wakeups_sent: u64,
 }
 
 /// Peak resident set size of this process, kB (Linux `VmHWM`).
@@ -282,6 +292,7 @@ fn fly_plant(opts: &PlantProcessOptions) -> Result<(Summary, PlantStats)> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    let waits = link.wait_stats();
     drop(link);
     // The first tick's progress call comes after its exchange: count one tick less.
     let per_tick = if ticks > 1 {
@@ -300,6 +311,9 @@ fn fly_plant(opts: &PlantProcessOptions) -> Result<(Summary, PlantStats)> {
             _ => None,
         },
         plant_rss_kb: peak_rss_kb(),
+        blocking_waits: waits.blocking_waits,
+        slice_timeouts: waits.slice_timeouts,
+        wakeups_sent: waits.wakeups_sent,
     };
     let path = dir.dir.join("processes.json");
     let json = serde_json::to_string_pretty(&stats).unwrap_or_default();
@@ -437,6 +451,10 @@ pub struct LaunchOptions {
     pub echo_stderr: bool,
     /// Progress bars for planning and (in-process layouts) flying.
     pub progress: bool,
+    /// Extra environment of the plant and drone processes (the tuning variables of
+    /// [`crate::transport::iox::WaitPolicy::with_env`], `SWARMSHOW_BELL_MUTE`, ...), on
+    /// top of this process's own.
+    pub child_env: Vec<(String, String)>,
 }
 
 impl LaunchOptions {
@@ -452,6 +470,7 @@ impl LaunchOptions {
             bin_dir: None,
             answer_timeout: None,
             timeout: None,
+            child_env: Vec::new(),
             echo_stderr: true,
             progress: false,
         }
@@ -617,9 +636,16 @@ struct Supervised {
 
 const TAIL_LINES: usize = 8;
 
-fn spawn_child(name: &str, exe: &Path, args: &[String], echo: bool) -> Result<Supervised> {
+fn spawn_child(
+    name: &str,
+    exe: &Path,
+    args: &[String],
+    env: &[(String, String)],
+    echo: bool,
+) -> Result<Supervised> {
     let mut child = Command::new(exe)
         .args(args)
+        .envs(env.iter().map(|(k, v)| (k, v)))
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -825,6 +851,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
             "plant",
             &bin_dir.join("swarmshow-plant"),
             &plant_args,
+            &opts.child_env,
             opts.echo_stderr,
         )?);
         for i in 0..scenario.n() {
@@ -840,6 +867,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
                 &format!("drone {i}"),
                 &bin_dir.join("swarmshow-drone"),
                 &args,
+                &opts.child_env,
                 opts.echo_stderr,
             )?);
         }

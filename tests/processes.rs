@@ -5,8 +5,9 @@
 //! faults, a frozen and a really crashing drone process); a drone holds subscribers only for
 //! its graph neighbours' share services, as iceoryx2's own listing shows; a dead plant
 //! makes every drone exit within a second with a clear message; SIGINT to the
-//! launcher stops every process; `scripts/launch.sh` flies the same flight; and no run
-//! leaves anything in /dev/shm or the iceoryx2 root. Every test has its own run id and
+//! launcher stops every process; `scripts/launch.sh` flies the same flight; a run in
+//! which every wake-up is lost still flies the same flight (the waits are bounded and
+//! poll); and no run leaves anything in /dev/shm or the iceoryx2 root. Every test has its own run id and
 //! a watchdog that kills its processes and fails instead of hanging.
 
 mod common;
@@ -208,6 +209,70 @@ fn sixteen_generated_drones_fly_the_same_in_every_layout() {
         .expect("16 generated drones");
     assert_eq!(s.n(), 16);
     all_layouts_agree(s, "n16");
+}
+
+#[test]
+fn lost_wake_ups_cost_time_never_the_flight() {
+    // Every process of this run waits without spinning or yielding, so every wait goes
+    // through the bell, and none of them sends a wake-up system call: each sleeper stays
+    // asleep until its slice ends and then finds its messages by polling.
+    let run = run_id("mute");
+    let base = scratch(&run);
+    let run2 = run.clone();
+    watchdog(&run, Duration::from_secs(180), move || {
+        let s = tiny(200);
+        let plan = swarmshow::run::plan_scenario(&s, false).expect("plan");
+        let seq = fly_plan(
+            &s,
+            Some(plan.clone()),
+            Layout::Sequential,
+            &base.join("seq"),
+            &run2,
+        );
+        let mut o = LaunchOptions::new(s.clone());
+        o.plan = Some(plan);
+        o.out = Some(base.join("muted"));
+        o.run_id = Some(run2.clone());
+        o.bin_dir = Some(bin_dir());
+        o.timeout = Some(Duration::from_secs(150));
+        o.echo_stderr = false;
+        o.child_env = [
+            (iox::bell::MUTE_VAR, "1"),
+            ("SWARMSHOW_IOX_SPINS", "0"),
+            ("SWARMSHOW_IOX_YIELD_US", "0"),
+            ("SWARMSHOW_IOX_SPINS_PLANT", "0"),
+            ("SWARMSHOW_IOX_YIELD_US_PLANT", "0"),
+        ]
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+        let r = launch(&o).expect("the muted run completes");
+        assert!(r.leftovers.is_empty(), "leftovers: {:?}", r.leftovers);
+        assert!(r.processes.iter().all(|p| p.success()), "{:?}", r.processes);
+        let stats = r.stats.expect("the plant's statistics");
+        // Drones need time to answer, so the plant sleeps on most ticks; with no wake-up
+        // ever sent, such a sleep can only end by its slice.
+        assert!(
+            stats.slice_timeouts >= stats.ticks / 4,
+            "only {} of {} ticks ended a wait by its slice: the wake-ups were not muted",
+            stats.slice_timeouts,
+            stats.ticks
+        );
+        assert!(
+            r.summary.lost_drones.is_empty(),
+            "lost: {:?}",
+            r.summary.lost_drones
+        );
+        assert_same_flight(
+            ("sequential", &base.join("seq"), &seq),
+            (
+                "processes with every wake-up lost",
+                &base.join("muted"),
+                &r.summary,
+            ),
+        );
+        assert_no_leftovers(&run2);
+    });
 }
 
 /// A child process whose stderr is collected by a thread.

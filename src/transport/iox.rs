@@ -46,7 +46,7 @@ use crate::config::Scenario;
 use crate::msg::MAX_DELAY_TICKS;
 
 pub use drone::IoxDroneLink;
-pub use plant::{IoxPlantLink, Startup};
+pub use plant::{IoxPlantLink, Startup, WaitStats};
 
 /// Errors of setting up, inspecting or cleaning the iceoryx2 resources of a run.
 #[derive(Debug, thiserror::Error)]

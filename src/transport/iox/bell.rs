@@ -53,6 +53,9 @@ struct Words {
 
 const SIZE: usize = std::mem::size_of::<Words>();
 
+/// Environment variable that mutes every wake-up a process sends (fault injection).
+pub const MUTE_VAR: &str = "SWARMSHOW_BELL_MUTE";
+
 /// How a bounded wait on the bell ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Rung {
@@ -68,6 +71,10 @@ pub enum Rung {
 pub struct Bell {
     words: *const Words,
     path: String,
+    /// `SWARMSHOW_BELL_MUTE` is set: this process sends no wake-up system call at all,
+    /// so every sleeper it should wake stays asleep until its slice ends — a test of
+    /// the rule that a lost wake-up costs time, never a hang or a different result.
+    mute: bool,
 }
 
 // SAFETY: the mapping is only accessed through atomics and lives as long as `Bell`.
@@ -129,6 +136,7 @@ impl Bell {
         Ok(Self {
             words: p as *const Words,
             path,
+            mute: std::env::var_os(MUTE_VAR).is_some_and(|v| v != "0"),
         })
     }
 
@@ -167,7 +175,9 @@ impl Bell {
         let w = self.w();
         w.frame_gen.0.fetch_add(1, SeqCst);
         if w.drone_sleepers.0.load(SeqCst) > 0 {
-            futex_wake(&w.frame_gen.0, i32::MAX);
+            if !self.mute {
+                futex_wake(&w.frame_gen.0, i32::MAX);
+            }
             true
         } else {
             false
@@ -232,7 +242,7 @@ impl Bell {
     pub fn wake_plant(&self) {
         let w = self.w();
         w.plant_seq.0.fetch_add(1, SeqCst);
-        if w.plant_sleeping.0.load(SeqCst) != 0 {
+        if w.plant_sleeping.0.load(SeqCst) != 0 && !self.mute {
             futex_wake(&w.plant_seq.0, 1);
         }
     }

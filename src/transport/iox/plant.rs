@@ -51,6 +51,8 @@ pub struct IoxPlantLink {
     /// on drop when `SWARMSHOW_IOX_STATS` is set).
     sleeps: u64,
     wakes: u64,
+    /// Blocking waits that ended by their slice.
+    slice_timeouts: u64,
     /// Time spent sending frames and collecting commands (tuning statistics).
     send_time: Duration,
     collect_time: Duration,
@@ -68,6 +70,17 @@ impl std::fmt::Debug for IoxPlantLink {
             .field("timeouts", &self.timeouts)
             .finish_non_exhaustive()
     }
+}
+
+/// How a plant waited for commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct WaitStats {
+    /// Blocking waits entered.
+    pub blocking_waits: u64,
+    /// Blocking waits that ended by their slice, without a wake-up.
+    pub slice_timeouts: u64,
+    /// Wake-ups sent to sleeping drones.
+    pub wakeups_sent: u64,
 }
 
 /// What the startup barrier saw.
@@ -151,6 +164,7 @@ impl IoxPlantLink {
             last_tick: 0,
             sleeps: 0,
             wakes: 0,
+            slice_timeouts: 0,
             send_time: Duration::ZERO,
             collect_time: Duration::ZERO,
             wake_time: Duration::ZERO,
@@ -162,6 +176,15 @@ impl IoxPlantLink {
     /// The run id.
     pub fn run_id(&self) -> &str {
         &self.run
+    }
+
+    /// How the plant waited so far.
+    pub fn wait_stats(&self) -> WaitStats {
+        WaitStats {
+            blocking_waits: self.sleeps,
+            slice_timeouts: self.slice_timeouts,
+            wakeups_sent: self.wakes,
+        }
     }
 
     /// The startup barrier: wait, bounded by the startup timeout, until every drone
@@ -522,7 +545,7 @@ impl IoxPlantLink {
             self.sleeps += 1;
             match self.bell.plant_wait(seen, self.policy.sleep_slice) {
                 Rung::Woken => backoff.rearm(),
-                Rung::TimedOut => {}
+                Rung::TimedOut => self.slice_timeouts += 1,
                 // A signal: SIGINT/SIGTERM end the run, anything else is ignored.
                 Rung::Interrupted => {
                     if self.term.check(&self.node) {
