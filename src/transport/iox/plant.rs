@@ -415,7 +415,11 @@ impl IoxPlantLink {
     fn stop_frames(&mut self, tick: u64) {
         for (i, p) in self.sensor_pubs.iter().enumerate() {
             // A drone without a subscriber any more is gone already.
-            let _ = p.send_copy(SensorFrame::stop(tick, i as u32));
+            if let Ok(k) = p.send_copy(SensorFrame::stop(tick, i as u32))
+                && k > 0
+            {
+                self.bell.posted(i);
+            }
         }
         self.bell.ring_drones();
     }
