@@ -11,7 +11,10 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::Vec3;
+use crate::control::apf::RepulsiveField;
+use crate::control::consensus::ConsensusLaw;
 use crate::control::strategy::Strategy;
+use crate::dynamics::quadrotor::QuadrotorParams;
 use crate::formation::Graph;
 use crate::msg::{MAX_DELAY_TICKS, MAX_DRONES, MAX_NEIGHBOURS};
 use crate::planning::{LeaderConfig, PlannerConfig};
@@ -200,13 +203,15 @@ pub struct DroneConfig {
 }
 
 impl Default for DroneConfig {
+    /// The paper's Table 1 as [`QuadrotorParams::paper`] states it, and a 35° tilt limit.
     fn default() -> Self {
+        let q = QuadrotorParams::paper();
         Self {
-            mass: 1.3,
-            inertia: [6.23e-3, 6.23e-3, 1.12e-3],
-            gravity: 9.81,
-            thrust_max: 2.5 * 1.3 * 9.81,
-            moment_max: [1.0, 1.0, 0.3],
+            mass: q.mass,
+            inertia: q.inertia.into(),
+            gravity: q.gravity,
+            thrust_max: q.thrust_max,
+            moment_max: q.moment_max.into(),
             tilt_max_deg: 35.0,
         }
     }
@@ -255,11 +260,13 @@ pub struct ControlConfig {
 }
 
 impl Default for ControlConfig {
+    /// The paper's Table 2; the consensus gains as [`ConsensusLaw::paper`] states them.
     fn default() -> Self {
+        let consensus = ConsensusLaw::paper();
         Self {
             strategy: Strategy::Proposed,
-            k1_p: [5.0; 3],
-            k2_p: [1.0; 3],
+            k1_p: consensus.k1.into(),
+            k2_p: consensus.k2.into(),
             k1_att: [100.0; 3],
             k2_att: [5.0; 3],
             eso_beta1: [10.0; 3],
@@ -291,13 +298,28 @@ pub struct ApfConfig {
 }
 
 impl Default for ApfConfig {
+    /// The field as [`RepulsiveField::paper`] states it.
     fn default() -> Self {
+        let f = RepulsiveField::paper();
         Self {
-            eta: 0.7,
-            r_s: 0.5,
-            r_d: 3.0,
-            epsilon: 0.01,
-            force_max: 20.0,
+            eta: f.eta,
+            r_s: f.r_s,
+            r_d: f.r_d,
+            epsilon: f.epsilon,
+            force_max: f.force_max,
+        }
+    }
+}
+
+impl ApfConfig {
+    /// The field these settings describe.
+    pub fn field(&self) -> RepulsiveField {
+        RepulsiveField {
+            eta: self.eta,
+            r_s: self.r_s,
+            r_d: self.r_d,
+            epsilon: self.epsilon,
+            force_max: self.force_max,
         }
     }
 }

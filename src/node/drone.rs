@@ -91,13 +91,7 @@ impl DroneNode {
                 k1: v3(c.k1_p),
                 k2: v3(c.k2_p),
             },
-            field: RepulsiveField {
-                eta: scenario.apf.eta,
-                r_s: scenario.apf.r_s,
-                r_d: scenario.apf.r_d,
-                epsilon: scenario.apf.epsilon,
-                force_max: scenario.apf.force_max,
-            },
+            field: scenario.apf.field(),
             filter: CommandFilter::new(c.filter_wn, c.filter_zeta, start.theta),
             attitude: BacksteppingAttitude {
                 k1: v3(c.k1_att),
