@@ -14,6 +14,8 @@
 //!   every layout runs;
 //! - [`transport`]: the lockstep contract and its backends (sequential loop, crossbeam
 //!   threads, iceoryx2 processes);
+//! - [`show`]: light shows: storyboards of formations compiled into per-drone
+//!   trajectories and colours, optimal transitions, the safety check, Skybrush files;
 //! - [`log`] and [`analysis`]: the run log with its streaming state hash, and the
 //!   metrics computed from it.
 //!
@@ -34,6 +36,8 @@ pub mod node;
 pub mod planning;
 pub mod rng;
 pub mod run;
+pub mod show;
+pub mod spatial;
 pub mod transport;
 
 /// 3-vector of `f64` used for positions (m), velocities (m/s), angles (rad) and so on.
