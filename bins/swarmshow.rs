@@ -10,6 +10,8 @@ use clap::{Parser, Subcommand};
 use swarmshow::config::Scenario;
 use swarmshow::faults::Fault;
 use swarmshow::launch::{BenchMeasurement, LaunchError, LaunchOptions, bench_layout, launch};
+use swarmshow::show::check::Limits;
+use swarmshow::show::files as show_files;
 use swarmshow::transport::Layout;
 
 #[derive(Parser)]
@@ -43,6 +45,52 @@ struct FlightArgs {
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+/// Safety limits given on the command line (each overrides the show's own).
+#[derive(clap::Args)]
+struct LimitArgs {
+    /// Minimum distance between two drones above the minimum navigation altitude, m (3.0).
+    #[arg(long, value_name = "M")]
+    min_distance: Option<f64>,
+    /// Minimum navigation altitude, m (2.5).
+    #[arg(long, value_name = "M")]
+    min_nav_altitude: Option<f64>,
+    /// Maximum altitude, m (150).
+    #[arg(long, value_name = "M")]
+    max_altitude: Option<f64>,
+    /// Maximum horizontal speed, m/s (10).
+    #[arg(long, value_name = "M/S")]
+    max_speed_xy: Option<f64>,
+    /// Maximum vertical speed, m/s (2).
+    #[arg(long, value_name = "M/S")]
+    max_speed_z: Option<f64>,
+    /// Maximum vertical speed going up, m/s (as --max-speed-z).
+    #[arg(long, value_name = "M/S")]
+    max_speed_z_up: Option<f64>,
+    /// Maximum acceleration, m/s² (4).
+    #[arg(long, value_name = "M/S²")]
+    max_accel: Option<f64>,
+}
+
+impl LimitArgs {
+    fn apply(&self, mut l: Limits) -> Limits {
+        let set = |v: &mut f64, o: Option<f64>| {
+            if let Some(o) = o {
+                *v = o;
+            }
+        };
+        set(&mut l.min_distance_m, self.min_distance);
+        set(&mut l.min_nav_altitude_m, self.min_nav_altitude);
+        set(&mut l.max_altitude_m, self.max_altitude);
+        set(&mut l.max_speed_xy_mps, self.max_speed_xy);
+        set(&mut l.max_speed_z_mps, self.max_speed_z);
+        set(&mut l.max_accel_mps2, self.max_accel);
+        if self.max_speed_z_up.is_some() {
+            l.max_speed_z_up_mps = self.max_speed_z_up;
+        }
+        l
+    }
 }
 
 #[derive(Subcommand)]
@@ -120,6 +168,44 @@ enum Command {
         /// Scratch directory for the benchmark runs; default runs/bench.
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Compile a show storyboard (formations, transitions, colours), check it against
+    /// its limits and write it as a Skybrush zipped CSV.
+    ///
+    /// Exit status: 0 when the show passes the safety check; 4 when it was written but
+    /// breaks a limit (the violations are listed); 2 for bad input (nothing is
+    /// written); 1 when a file cannot be written.
+    Design {
+        /// Storyboard file (TOML), e.g. config/shows/example.toml.
+        storyboard: PathBuf,
+        /// Skybrush zipped CSV to write; default runs/<show name>/show.zip.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Also write the check report and the timeline as JSON here.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+        /// Samples per second of the written show (Skybrush's default is 4).
+        #[arg(long, default_value_t = swarmshow::show::DEFAULT_FPS)]
+        fps: f64,
+    },
+    /// Safety check of a show as Skybrush Studio checks one: minimum distance above
+    /// the minimum navigation altitude, maximum altitude, horizontal and vertical
+    /// speed, acceleration. SHOW is a storyboard (.toml) or a Skybrush zipped CSV (.zip).
+    ///
+    /// Limits come from the storyboard (Skybrush Studio's defaults for a zip); the
+    /// options override them. Exit status: 0 when the show passes; 4 when it breaks a
+    /// limit; 2 for bad input; 1 when the report cannot be written.
+    Check {
+        /// The show: a storyboard (.toml) or a Skybrush zipped CSV (.zip).
+        show: PathBuf,
+        /// Also write the report as JSON here.
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+        /// Frames per second the show is sampled at.
+        #[arg(long, default_value_t = swarmshow::show::DEFAULT_FPS)]
+        fps: f64,
+        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Metrics of a finished run, from its log: a table, or JSON for scripts.
     Analyze {
@@ -275,6 +361,84 @@ fn fly(
 
 /// Exit status of a run that completed with drones lost to unscheduled faults.
 const EXIT_UNSCHEDULED_LOSS: u8 = 3;
+/// Exit status of `design` and `check` when the show breaks a limit.
+const EXIT_VIOLATIONS: u8 = 4;
+
+/// A progress bar over `what` for the show commands' long steps.
+fn show_progress(what: &'static str) -> (indicatif::ProgressBar, impl FnMut(u64, u64)) {
+    let bar = swarmshow::run::progress_bar(0, what);
+    let b = bar.clone();
+    (bar, move |done: u64, total: u64| {
+        b.set_length(total);
+        b.set_position(done);
+    })
+}
+
+/// Write a JSON report next to the show commands' output.
+fn write_json(path: &Path, text: &str) -> Result<()> {
+    swarmshow::run::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn design(
+    storyboard: &Path,
+    output: Option<PathBuf>,
+    json: Option<PathBuf>,
+    fps: f64,
+) -> Result<ExitCode> {
+    show_files::validate_fps("--fps", fps)?;
+    let (bar, mut progress) = show_progress("planning");
+    let d = show_files::design_file(storyboard, &mut progress);
+    bar.finish_and_clear();
+    let d = d?;
+    print!("{}", show_files::design_summary(&d.show, &d.entries));
+    let (bar, mut progress) = show_progress("checking");
+    let report = show_files::check_show(&d.show, &d.show.limits, fps, &mut progress);
+    bar.finish_and_clear();
+    let report = report?;
+    println!("{report}");
+    let out = output.unwrap_or_else(|| show_files::default_output(&d.show));
+    show_files::write_skybrush(&d.show, &out, fps)?;
+    let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
+    println!(
+        "written           {} ({} drones at {fps} fps, {:.1} kB)",
+        out.display(),
+        d.show.drones.len(),
+        bytes as f64 / 1024.0
+    );
+    if let Some(p) = json {
+        write_json(&p, &show_files::design_json(&report, &d.entries))?;
+        println!("report            {}", p.display());
+    }
+    Ok(if report.passed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_VIOLATIONS)
+    })
+}
+
+fn check(show: &Path, json: Option<PathBuf>, fps: f64, limits: &LimitArgs) -> Result<ExitCode> {
+    show_files::validate_fps("--fps", fps)?;
+    let (bar, mut progress) = show_progress("reading");
+    let loaded = show_files::load(show, &mut progress);
+    bar.finish_and_clear();
+    let loaded = loaded?;
+    let lim = limits.apply(loaded.limits.clone());
+    let (bar, mut progress) = show_progress("checking");
+    let report = show_files::check_show(&loaded.show, &lim, fps, &mut progress);
+    bar.finish_and_clear();
+    let report = report?;
+    println!("{report}");
+    if let Some(p) = json {
+        write_json(&p, &report.to_json())?;
+        println!("report            {}", p.display());
+    }
+    Ok(if report.passed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(EXIT_VIOLATIONS)
+    })
+}
 
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
@@ -368,6 +532,18 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     .with_context(|| format!("writing {}", p.display()))?;
             }
         }
+        Command::Design {
+            storyboard,
+            output,
+            json,
+            fps,
+        } => return design(&storyboard, output, json, fps),
+        Command::Check {
+            show,
+            json,
+            fps,
+            limits,
+        } => return check(&show, json, fps, &limits),
         Command::Analyze { run_dir, json } => {
             let analysis = swarmshow::analysis::analyze(&run_dir)?;
             if json {
@@ -416,6 +592,8 @@ fn main() -> ExitCode {
                     c @ (2 | 130) => c,
                     _ => 1,
                 }
+            } else if let Some(s) = e.downcast_ref::<show_files::ShowError>() {
+                if s.is_bad_input() { 2 } else { 1 }
             } else if e.downcast_ref::<swarmshow::config::ConfigError>().is_some()
                 || e.downcast_ref::<swarmshow::config::Invalid>().is_some()
                 || matches!(

@@ -45,40 +45,42 @@ pub enum DesignError {
         message: String,
     },
     /// A transition cannot be planned within the limits.
-    #[error("{field} (transition into \"{name}\"): {source}")]
+    #[error("{field} (transition into \"{name}\"): {message}")]
     Transition {
         /// Dotted path of the step.
         field: String,
         /// Name of the formation.
         name: String,
-        /// Why.
-        source: TransitionError,
+        /// Why, with the drones named.
+        message: String,
+        /// The planner's error.
+        error: TransitionError,
     },
     /// A travel's path cannot be planned.
-    #[error("{field} (travel \"{name}\"): {source}")]
+    #[error("{field} (travel \"{name}\"): {error}")]
     Travel {
         /// Dotted path of the step.
         field: String,
         /// Name of the travel.
         name: String,
         /// Why.
-        source: PlanError,
+        error: PlanError,
     },
     /// A static-formation CSV could not be read.
-    #[error("{field}: {source}")]
+    #[error("{field}: {error}")]
     Csv {
         /// Dotted path of the part.
         field: String,
         /// Why.
-        source: SkybrushError,
+        error: SkybrushError,
     },
     /// The matching failed.
-    #[error("{field}: {source}")]
+    #[error("{field}: {error}")]
     Assign {
         /// Dotted path of the step.
         field: String,
         /// Why.
-        source: AssignError,
+        error: AssignError,
     },
 }
 
@@ -149,9 +151,9 @@ pub fn load_files(board: &Storyboard, base: &Path) -> Result<FormationFiles, Des
             }
             let text = std::fs::read_to_string(&path)
                 .map_err(|e| err(format!("{shown}: cannot read: {e}")))?;
-            let points = parse_formation_csv(&shown, &text).map_err(|source| DesignError::Csv {
+            let points = parse_formation_csv(&shown, &text).map_err(|error| DesignError::Csv {
                 field: field.clone(),
-                source,
+                error,
             })?;
             files.insert(file.clone(), points);
         }
@@ -264,14 +266,8 @@ pub fn compile(
                 };
                 let a = matching(&at, f.transition.assignment, &current, &points.positions)?;
                 let targets: Vec<Vec3> = a.target_of.iter().map(|&j| points.positions[j]).collect();
-                let plan =
-                    transition::plan(&current, &targets, t, lim, fixed).map_err(|source| {
-                        DesignError::Transition {
-                            field: at.clone(),
-                            name: f.name.clone(),
-                            source,
-                        }
-                    })?;
+                let plan = transition::plan(&current, &targets, t, lim, fixed)
+                    .map_err(|error| transition_error(&at, &f.name, error))?;
                 transition::append(&plan, &targets, &mut tracks);
                 let fade = f.transition.fade_s.unwrap_or(plan.duration_s);
                 for (i, c) in colours.iter_mut().enumerate() {
@@ -350,13 +346,8 @@ pub fn compile(
     let above: Vec<Vec3> = homes.iter().map(|h| h + climb).collect();
     let a = matching("landing", board.landing.assignment, &current, &above)?;
     let targets: Vec<Vec3> = a.target_of.iter().map(|&j| above[j]).collect();
-    let plan = transition::plan(&current, &targets, t, lim, None).map_err(|source| {
-        DesignError::Transition {
-            field: "landing".into(),
-            name: "landing".into(),
-            source,
-        }
-    })?;
+    let plan = transition::plan(&current, &targets, t, lim, None)
+        .map_err(|error| transition_error("landing", "landing", error))?;
     transition::append(&plan, &targets, &mut tracks);
     if let Some(c) = board.landing.colour {
         for ct in &mut colours {
@@ -399,7 +390,7 @@ pub fn compile(
         .zip(colours)
         .enumerate()
         .map(|(i, (track, colour))| ShowDrone {
-            name: format!("Drone {}", i + 1),
+            name: drone_name(i),
             home: homes[i],
             track,
             colour,
@@ -429,10 +420,24 @@ fn matching(
         AssignmentKind::Optimal => assign::optimal(from, to),
         AssignmentKind::Manual => assign::manual(from, to),
     };
-    r.map_err(|source| DesignError::Assign {
+    r.map_err(|error| DesignError::Assign {
         field: at.to_string(),
-        source,
+        error,
     })
+}
+
+/// Drone names as the show gives them: `Drone 1` is drone 0.
+pub fn drone_name(i: usize) -> String {
+    format!("Drone {}", i + 1)
+}
+
+fn transition_error(at: &str, name: &str, error: TransitionError) -> DesignError {
+    DesignError::Transition {
+        field: at.to_string(),
+        name: name.to_string(),
+        message: error.describe(drone_name),
+        error,
+    }
 }
 
 /// Every point of a formation, placed, with its colour rule; exactly `n` of them.
@@ -635,10 +640,11 @@ fn check_spacing(
     points: &[Vec3],
     lim: &crate::show::check::Limits,
 ) -> Result<(), DesignError> {
-    let mut grid = crate::spatial::SpatialGrid::new(lim.min_distance_m);
+    let mut grid = crate::spatial::SpatialGrid::new();
     let mut pairs = Vec::new();
     let floor = lim.min_nav_altitude_m;
-    grid.pairs_within(points, lim.min_distance_m, |p| p.z > floor, &mut pairs);
+    grid.rebuild(points, lim.min_distance_m, |i| points[i].z >= floor);
+    grid.pairs(&mut pairs);
     // Points exactly d_min apart are allowed, whatever their last bit says.
     let bad = lim.min_distance_m * (1.0 - 1e-9);
     let worst = pairs
@@ -742,9 +748,9 @@ fn travel_plan(
         board.seed,
         progress,
     )
-    .map_err(|source| DesignError::Travel {
+    .map_err(|error| DesignError::Travel {
         field: at.to_string(),
         name: tv.name.clone(),
-        source,
+        error,
     })
 }

@@ -23,6 +23,7 @@
 pub mod assign;
 pub mod check;
 pub mod design;
+pub mod files;
 pub mod shapes;
 pub mod skybrush;
 pub mod storyboard;

@@ -32,6 +32,8 @@ use crate::show::track::{QUINTIC_PEAK_ACC, QUINTIC_PEAK_VEL, Segment, Track, qui
 /// Transition durations and stagger delays are multiples of this, s (a quarter second:
 /// a Skybrush frame at its default 4 fps).
 pub const TIME_QUANTUM_S: f64 = 0.25;
+/// Share of its end gap a pair that starts or ends closer than d_min keeps in transit.
+pub const TIGHT_PAIR_SHARE: f64 = 0.9;
 /// Largest delay tried for one drone, in stagger steps (of T/8: up to 2T).
 const MAX_STEPS: usize = 16;
 
@@ -40,7 +42,7 @@ const MAX_STEPS: usize = 16;
 pub enum TransitionError {
     /// A fixed duration is shorter than the limits allow for some drone.
     #[error(
-        "{drone} needs at least {needed_s:.2} s to move {distance_m:.2} m within the \
+        "drone #{drone} needs at least {needed_s:.2} s to move {distance_m:.2} m within the \
          limits ({binding}), but the transition is fixed at {fixed_s:.2} s"
     )]
     TooShort {
@@ -57,7 +59,7 @@ pub enum TransitionError {
     },
     /// Staggering could not keep two drones apart.
     #[error(
-        "drones {a} and {b} come {distance_m:.3} m apart at t = {t_s:.2} s (minimum \
+        "drones #{a} and #{b} come {distance_m:.3} m apart at t = {t_s:.2} s (minimum \
          distance {min_distance_m} m) and staggered departures cannot separate them"
     )]
     Conflict {
@@ -82,6 +84,38 @@ pub enum TransitionError {
         /// The fixed duration, s.
         fixed_s: f64,
     },
+}
+
+impl TransitionError {
+    /// The message with drone names instead of indices.
+    pub fn describe(&self, name: impl Fn(usize) -> String) -> String {
+        match self {
+            TransitionError::TooShort {
+                drone,
+                needed_s,
+                fixed_s,
+                distance_m,
+                binding,
+            } => format!(
+                "{} needs at least {needed_s:.2} s to move {distance_m:.2} m within the \
+                 limits ({binding}), but the transition is fixed at {fixed_s:.2} s",
+                name(*drone)
+            ),
+            TransitionError::Conflict {
+                a,
+                b,
+                t_s,
+                distance_m,
+                min_distance_m,
+            } => format!(
+                "{} and {} come {distance_m:.3} m apart at t = {t_s:.2} s (minimum distance \
+                 {min_distance_m} m) and staggered departures cannot separate them",
+                name(*a),
+                name(*b)
+            ),
+            TransitionError::StaggerTooLong { .. } => self.to_string(),
+        }
+    }
 }
 
 /// A planned transition: every drone moves for `move_s`, drone i leaving at t0 + δ_i.
@@ -157,7 +191,7 @@ impl Motion<'_> {
     ) -> (f64, f64) {
         let dist = |t: f64| {
             let (a, b) = (self.at(i, di, t), self.at(j, dj, t));
-            if a.z > floor && b.z > floor {
+            if a.z >= floor && b.z >= floor {
                 (a - b).norm()
             } else {
                 f64::INFINITY
@@ -235,8 +269,27 @@ pub fn plan(
     // Two drones exactly d_min apart (a formation spaced at d_min) are not a conflict,
     // whatever the last bit of their computed distance says.
     let d_min = limits.min_distance_m;
-    let d_bad = d_min * (1.0 - 1e-9);
     let floor = limits.min_nav_altitude_m;
+    let d_bad = d_min * (1.0 - 1e-9);
+    // A pair already closer than d_min where it starts or ends (a tight home grid) is
+    // the formations' fault, not the paths': timing cannot change it and the safety
+    // check reports it. Such a pair must only keep [`TIGHT_PAIR_SHARE`] of its tighter
+    // end gap in transit (a synchronised parallel move keeps all of it).
+    let limit = |i: usize, j: usize| {
+        let gap = |a: Vec3, b: Vec3| {
+            if a.z >= floor && b.z >= floor {
+                (a - b).norm()
+            } else {
+                f64::INFINITY
+            }
+        };
+        let ends = gap(from[i], from[j]).min(gap(to[i], to[j]));
+        if ends < d_bad {
+            TIGHT_PAIR_SHARE * ends
+        } else {
+            d_bad
+        }
+    };
     let v_peak = (0..n)
         .map(|i| QUINTIC_PEAK_VEL * (to[i] - from[i]).norm() / move_s)
         .fold(0.0f64, f64::max);
@@ -249,7 +302,7 @@ pub fn plan(
     let radius = d_min + v_peak * h;
     let step = quantise_up(move_s / 8.0).max(TIME_QUANTUM_S);
     let mut delays = vec![0.0f64; n];
-    let mut grid = crate::spatial::SpatialGrid::new(radius);
+    let mut grid = crate::spatial::SpatialGrid::new();
     let mut points = vec![Vec3::zeros(); n];
     let mut pairs = Vec::new();
     let synced = find_conflicts(
@@ -269,7 +322,7 @@ pub fn plan(
     // own. Drones whose boxes stay apart cannot meet, so one pass settles the plan.
     let mut conflicted: Vec<usize> = synced
         .iter()
-        .filter(|(_, c)| c.1 < d_bad)
+        .filter(|&(&(i, j), c)| c.1 < limit(i, j))
         .flat_map(|(&(i, j), _)| [i, j])
         .collect();
     conflicted.sort_unstable();
@@ -301,7 +354,7 @@ pub fn plan(
                 let lo = t0 + delay.min(delays[j]);
                 let hi = t0 + delay.max(delays[j]) + move_s;
                 let (tm, d) = motion.pair_min((i, delay), (j, delays[j]), lo, hi, floor);
-                if d < d_bad && clash.is_none_or(|c| d < c.2) {
+                if d < limit(i, j) && clash.is_none_or(|c| d < c.2) {
                     clash = Some((j, tm, d));
                 }
             }
@@ -345,7 +398,7 @@ pub fn plan(
     let closest = check.values().map(|c| c.1).fold(f64::INFINITY, f64::min);
     if let Some(((a, b), (t_s, distance_m))) = check
         .into_iter()
-        .filter(|(_, c)| c.1 < d_bad)
+        .filter(|&((i, j), c)| c.1 < limit(i, j))
         .min_by(|x, y| x.1.1.total_cmp(&y.1.1).then(x.0.cmp(&y.0)))
     {
         // Only reachable when the refined minimum of a pair differs between the two
@@ -400,8 +453,9 @@ fn find_conflicts(
         for (i, p) in points.iter_mut().enumerate() {
             *p = motion.at(i, delays[i], t);
         }
-        pairs.clear();
-        grid.pairs_within(points, radius, |p| p.z > floor, pairs);
+        let pts: &[Vec3] = points;
+        grid.rebuild(pts, radius, |i| pts[i].z >= floor);
+        grid.pairs(pairs);
         for &(i, j, _) in pairs.iter() {
             let (i, j) = (i as usize, j as usize);
             let lo = (t - h).max(motion.t0);

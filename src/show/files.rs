@@ -1,0 +1,225 @@
+//! Shows in and out of files: a storyboard (compiled), a Skybrush zipped CSV (read as
+//! samples), and the design and check reports the CLI prints and writes.
+
+use std::path::{Path, PathBuf};
+
+use crate::show::check::{self, Limits, Report};
+use crate::show::design::{self, Design, DesignError, EntryReport};
+use crate::show::skybrush::{self, SkybrushError};
+use crate::show::storyboard::{Storyboard, StoryboardError};
+use crate::show::{EntryKind, Show};
+
+/// Why a show could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum ShowError {
+    /// The storyboard file is unreadable or invalid.
+    #[error(transparent)]
+    Storyboard(#[from] StoryboardError),
+    /// The storyboard cannot be compiled into a show.
+    #[error("{path}: {error}")]
+    Design {
+        /// The storyboard file.
+        path: String,
+        /// Why.
+        error: DesignError,
+    },
+    /// A Skybrush file is unreadable or invalid.
+    #[error(transparent)]
+    Skybrush(#[from] SkybrushError),
+    /// The path is not a kind of show this build reads.
+    #[error("{path}: {message}")]
+    Unsupported {
+        /// The path given.
+        path: String,
+        /// What is read instead.
+        message: String,
+    },
+    /// The check refused its inputs (limits, rate, duration).
+    #[error(transparent)]
+    Check(#[from] check::CheckError),
+    /// A value given on the command line is out of range.
+    #[error("{field}: {message}")]
+    Invalid {
+        /// The option.
+        field: String,
+        /// What is allowed.
+        message: String,
+    },
+    /// An output file could not be written.
+    #[error("{path}: cannot write: {reason}")]
+    Write {
+        /// The file.
+        path: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+impl ShowError {
+    /// Whether the error is the input's fault (exit status 2) rather than the machine's.
+    pub fn is_bad_input(&self) -> bool {
+        !matches!(self, ShowError::Write { .. })
+    }
+}
+
+/// A show read from a file, with the limits it carries and, for a storyboard, what
+/// the compiler did.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The show.
+    pub show: Show,
+    /// The storyboard's limits, or Skybrush Studio's defaults.
+    pub limits: Limits,
+    /// The compiler's per-entry report (storyboards only).
+    pub entries: Vec<EntryReport>,
+}
+
+/// Compile a storyboard file (its CSV formations relative to it).
+pub fn design_file(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> Result<Design, ShowError> {
+    let board = Storyboard::load(path)?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let shown = path.display().to_string();
+    let wrap = |error| ShowError::Design {
+        path: shown.clone(),
+        error,
+    };
+    let files = design::load_files(&board, base).map_err(wrap)?;
+    design::compile(&board, &files, progress).map_err(wrap)
+}
+
+/// Read a show: a storyboard (`.toml`, compiled) or a Skybrush zipped CSV (`.zip`).
+pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> Result<Loaded, ShowError> {
+    let shown = path.display().to_string();
+    if path.is_dir() {
+        return Err(ShowError::Unsupported {
+            path: shown,
+            message: "a run directory holds a flown show only once runs fly shows; give a \
+                      storyboard (.toml) or a Skybrush zipped CSV (.zip)"
+                .into(),
+        });
+    }
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("toml") => {
+            let d = design_file(path, progress)?;
+            Ok(Loaded {
+                limits: d.show.limits.clone(),
+                show: d.show,
+                entries: d.entries,
+            })
+        }
+        Some("zip") => {
+            let drones = skybrush::read_zip(path)?;
+            let name = path
+                .file_stem()
+                .map_or("show".into(), |s| s.to_string_lossy().into_owned());
+            let show =
+                Show::from_samples(&name, &drones).ok_or_else(|| ShowError::Unsupported {
+                    path: shown.clone(),
+                    message: "a drone has no samples or mismatched columns".into(),
+                })?;
+            Ok(Loaded {
+                show,
+                limits: Limits::default(),
+                entries: Vec::new(),
+            })
+        }
+        _ => Err(ShowError::Unsupported {
+            path: shown,
+            message: "not a show: give a storyboard (.toml) or a Skybrush zipped CSV (.zip)".into(),
+        }),
+    }
+}
+
+/// Check a sample rate given on the command line: (0, 1000] frames per second.
+pub fn validate_fps(option: &str, fps: f64) -> Result<(), ShowError> {
+    if fps.is_finite() && fps > 0.0 && fps <= 1000.0 {
+        Ok(())
+    } else {
+        Err(ShowError::Invalid {
+            field: option.to_string(),
+            message: format!("{fps}; allowed above 0 up to 1000 frames per second"),
+        })
+    }
+}
+
+/// Write a show as a Skybrush zipped CSV sampled at `fps`.
+pub fn write_skybrush(show: &Show, path: &Path, fps: f64) -> Result<(), ShowError> {
+    validate_fps("--fps", fps)?;
+    if let Some(dir) = path.parent()
+        && !dir.as_os_str().is_empty()
+    {
+        std::fs::create_dir_all(dir).map_err(|e| ShowError::Write {
+            path: dir.display().to_string(),
+            reason: e.to_string(),
+        })?;
+    }
+    skybrush::write_zip(path, &show.to_samples(fps)).map_err(|e| ShowError::Write {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })
+}
+
+/// Run the safety check with a progress callback.
+pub fn check_show(
+    show: &Show,
+    limits: &Limits,
+    fps: f64,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Report, ShowError> {
+    validate_fps("--fps", fps)?;
+    Ok(check::check(show, limits, fps, progress)?)
+}
+
+/// The design summary printed by `swarmshow design`.
+pub fn design_summary(show: &Show, entries: &[EntryReport]) -> String {
+    let formations = entries
+        .iter()
+        .filter(|e| e.kind == EntryKind::Formation)
+        .count();
+    let travels = entries
+        .iter()
+        .filter(|e| e.kind == EntryKind::Travel)
+        .count();
+    let mut out = format!(
+        "show              {} ({} drones, {formations} formations, {travels} travels)\n\
+         duration          {:.2} s\n\
+         timeline          start      move      hold   staggered   Σd² / lower bound   closest\n",
+        show.name,
+        show.drones.len(),
+        show.duration_s
+    );
+    for e in entries {
+        let ratio = match (e.assignment_cost_m2, e.assignment_lower_bound_m2) {
+            (Some(c), Some(lb)) if lb > 0.0 => format!("{:>12.0} m² ×{:.4}", c, c / lb),
+            (Some(c), _) => format!("{c:>12.0} m²       "),
+            _ => format!("{:>20}", "-"),
+        };
+        let closest = e
+            .min_distance_m
+            .filter(|d| d.is_finite())
+            .map_or("-".to_string(), |d| format!("{d:.2} m"));
+        out += &format!(
+            "  {:<16}{:>7.2} s {:>7.2} s {:>7.2} s {:>9}   {ratio}   {closest}\n",
+            e.name, e.t_start_s, e.move_s, e.hold_s, e.staggered
+        );
+    }
+    out
+}
+
+/// The JSON written by `design --json`: the check report's keys plus the timeline.
+pub fn design_json(report: &Report, entries: &[EntryReport]) -> String {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&report.to_json()).unwrap_or(serde_json::Value::Null);
+    if let serde_json::Value::Object(map) = &mut v {
+        map.insert(
+            "timeline".into(),
+            serde_json::to_value(entries).unwrap_or(serde_json::Value::Null),
+        );
+    }
+    serde_json::to_string_pretty(&v).unwrap_or_default()
+}
+
+/// Default output of `swarmshow design`: `runs/<show name>/show.zip`.
+pub fn default_output(show: &Show) -> PathBuf {
+    Path::new("runs").join(&show.name).join("show.zip")
+}
