@@ -1,4 +1,4 @@
-//! Contract: every scenario in `config/` loads and validates, and every file in
+//! Contract: every scenario and show storyboard in `config/` loads and validates, and every file in
 //! `tests/fixtures/bad_config/` is refused with a message that names the offending
 //! field (each fixture states the field it expects in its first line,
 //! `# expect: FIELD`). Capacity limits that need large files are generated here.
@@ -34,11 +34,25 @@ fn every_config_file_loads_and_validates() {
         files.iter().any(|f| f.ends_with("paper.toml")),
         "config/paper.toml is missing"
     );
+    let mut storyboards = 0;
     for f in &files {
-        if let Err(e) = Scenario::load(f) {
+        // A show storyboard is a list of `[[steps]]`; everything else is a scenario.
+        let text = std::fs::read_to_string(f).expect("read");
+        let value: toml::Value =
+            toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        if value.get("steps").is_some() {
+            storyboards += 1;
+            if let Err(e) = swarmshow::show::storyboard::Storyboard::load(f) {
+                panic!("{e}");
+            }
+        } else if let Err(e) = Scenario::load(f) {
             panic!("{e}");
         }
     }
+    assert!(
+        storyboards >= 2,
+        "config/shows has {storyboards} storyboards"
+    );
 }
 
 #[test]

@@ -179,6 +179,20 @@ impl Motion<'_> {
         self.from[i] + (self.to[i] - self.from[i]) * s
     }
 
+    /// An upper bound of drone i's speed over [ta, tb]: |d_i| ṡ(τ)/T, whose maximum on
+    /// an interval is at an end or at the profile's peak τ = ½.
+    fn speed_bound(&self, i: usize, delay: f64, ta: f64, tb: f64) -> f64 {
+        let len = (self.to[i] - self.from[i]).norm() / self.move_s;
+        let ua = ((ta - self.t0 - delay) / self.move_s).clamp(0.0, 1.0);
+        let ub = ((tb - self.t0 - delay) / self.move_s).clamp(0.0, 1.0);
+        let peak = if ua <= 0.5 && ub >= 0.5 {
+            QUINTIC_PEAK_VEL
+        } else {
+            quintic(ua).1.max(quintic(ub).1)
+        };
+        len * peak
+    }
+
     /// Closest approach of drones i and j (with their delays) over [ta, tb] above the
     /// altitude floor: coarse samples, then a golden-section refinement.
     fn pair_min(
@@ -197,7 +211,7 @@ impl Motion<'_> {
                 f64::INFINITY
             }
         };
-        const COARSE: usize = 32;
+        const COARSE: usize = 8;
         let h = (tb - ta) / COARSE as f64;
         let (mut best_t, mut best) = (ta, dist(ta));
         for k in 1..=COARSE {
@@ -212,7 +226,7 @@ impl Motion<'_> {
         }
         let (mut lo, mut hi) = ((best_t - h).max(ta), (best_t + h).min(tb));
         const PHI: f64 = 0.618_033_988_749_895;
-        for _ in 0..40 {
+        for _ in 0..32 {
             let m1 = hi - PHI * (hi - lo);
             let m2 = lo + PHI * (hi - lo);
             if dist(m1) < dist(m2) {
@@ -305,12 +319,13 @@ pub fn plan(
     let mut grid = crate::spatial::SpatialGrid::new();
     let mut points = vec![Vec3::zeros(); n];
     let mut pairs = Vec::new();
-    let synced = find_conflicts(
+    let (synced, _) = find_conflicts(
         &motion,
         &delays,
         move_s,
         h,
         radius,
+        d_min,
         floor,
         &mut grid,
         &mut points,
@@ -384,18 +399,18 @@ pub fn plan(
         placed[i] = true;
     }
     let span = delays.iter().copied().fold(0.0f64, f64::max) + move_s;
-    let check = find_conflicts(
+    let (check, closest) = find_conflicts(
         &motion,
         &delays,
         span,
         h,
         radius,
+        d_min,
         floor,
         &mut grid,
         &mut points,
         &mut pairs,
     );
-    let closest = check.values().map(|c| c.1).fold(f64::INFINITY, f64::min);
     if let Some(((a, b), (t_s, distance_m))) = check
         .into_iter()
         .filter(|&((i, j), c)| c.1 < limit(i, j))
@@ -432,8 +447,10 @@ pub fn plan(
     })
 }
 
-/// Every pair that comes within the search radius during the transition, with the time
-/// and distance of its refined closest approach.
+/// The pairs that may come closer than `d_min` during the transition, with the time
+/// and distance of their refined closest approach, and the closest approach of any
+/// pair seen (m). A pair is refined when its sampled distance is below d_min plus
+/// what the two can close in within one sample step at their speeds there.
 #[allow(clippy::too_many_arguments)]
 fn find_conflicts(
     motion: &Motion<'_>,
@@ -441,33 +458,43 @@ fn find_conflicts(
     span: f64,
     h: f64,
     radius: f64,
+    d_min: f64,
     floor: f64,
     grid: &mut crate::spatial::SpatialGrid,
     points: &mut [Vec3],
     pairs: &mut Vec<(u32, u32, f64)>,
-) -> BTreeMap<(usize, usize), (f64, f64)> {
+) -> (BTreeMap<(usize, usize), (f64, f64)>, f64) {
     let mut out: BTreeMap<(usize, usize), (f64, f64)> = BTreeMap::new();
+    let mut closest = f64::INFINITY;
+    let n = points.len();
+    let mut speed = vec![0.0f64; n];
     let samples = (span / h).ceil() as usize;
     for k in 0..=samples {
         let t = motion.t0 + (k as f64 * h).min(span);
         for (i, p) in points.iter_mut().enumerate() {
             *p = motion.at(i, delays[i], t);
+            speed[i] = motion.speed_bound(i, delays[i], t - h, t + h);
         }
         let pts: &[Vec3] = points;
         grid.rebuild(pts, radius, |i| pts[i].z >= floor);
         grid.pairs(pairs);
-        for &(i, j, _) in pairs.iter() {
+        for &(i, j, d) in pairs.iter() {
             let (i, j) = (i as usize, j as usize);
+            if d >= d_min + (speed[i] + speed[j]) * h {
+                closest = closest.min(d);
+                continue;
+            }
             let lo = (t - h).max(motion.t0);
             let hi = (t + h).min(motion.t0 + span);
             let (tm, d) = motion.pair_min((i, delays[i]), (j, delays[j]), lo, hi, floor);
+            closest = closest.min(d);
             let e = out.entry((i, j)).or_insert((tm, d));
             if d < e.1 {
                 *e = (tm, d);
             }
         }
     }
-    out
+    (out, closest)
 }
 
 /// Append the planned moves to the drones' tracks: each holds until its departure,
@@ -595,11 +622,12 @@ mod tests {
         }
     }
 
-    /// Two drones whose goals coincide cannot be separated by timing: refused with the pair.
+    /// A drone that stays on the other's path from start to end cannot be passed by
+    /// timing: refused with the pair.
     #[test]
     fn unresolvable_conflict_is_refused_with_the_pair() {
-        let from = vec![Vec3::new(0.0, 0.0, 10.0), Vec3::new(10.0, 0.0, 10.0)];
-        let to = vec![Vec3::new(5.0, 0.0, 10.0), Vec3::new(5.5, 0.0, 10.0)];
+        let from = vec![Vec3::new(0.0, 0.0, 10.0), Vec3::new(8.0, 0.0, 10.0)];
+        let to = vec![Vec3::new(20.0, 0.0, 10.0), Vec3::new(12.0, 0.0, 10.0)];
         match plan(&from, &to, 0.0, &limits(), None) {
             Err(TransitionError::Conflict {
                 a: 0,
