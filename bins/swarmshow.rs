@@ -168,6 +168,10 @@ enum Command {
         /// Scratch directory for the benchmark runs; default runs/bench.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Instead of flying, time the show tools (design, check, Skybrush write) on a
+        /// generated show of each size, e.g. `--shows 100,1000,10000`.
+        #[arg(long, value_delimiter = ',', value_name = "N,...")]
+        shows: Vec<usize>,
     },
     /// Compile a show storyboard (formations, transitions, colours), check it against
     /// its limits and write it as a Skybrush zipped CSV.
@@ -417,6 +421,32 @@ fn design(
     })
 }
 
+fn bench_shows(sizes: &[usize], json: Option<PathBuf>) -> Result<ExitCode> {
+    let max = swarmshow::show::storyboard::MAX_SHOW_DRONES;
+    if let Some(&n) = sizes.iter().find(|&&n| n == 0 || n > max) {
+        return Err(show_files::ShowError::Invalid {
+            field: "--shows".into(),
+            message: format!("{n}; allowed 1 to {max} drones"),
+        }
+        .into());
+    }
+    let bar = swarmshow::run::progress_bar(sizes.len() as u64, "shows");
+    let mut rows = Vec::new();
+    for &n in sizes {
+        bar.set_message(format!("N={n}"));
+        rows.push(
+            swarmshow::showbench::measure(n).with_context(|| format!("show bench, {n} drones"))?,
+        );
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    print!("{}", swarmshow::showbench::table(&rows));
+    if let Some(p) = json {
+        write_json(&p, &serde_json::to_string_pretty(&rows)?)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn check(show: &Path, json: Option<PathBuf>, fps: f64, limits: &LimitArgs) -> Result<ExitCode> {
     show_files::validate_fps("--fps", fps)?;
     let (bar, mut progress) = show_progress("reading");
@@ -490,7 +520,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
             ticks,
             json,
             out,
+            shows,
         } => {
+            if !shows.is_empty() {
+                return bench_shows(&shows, json);
+            }
             let scenario = load(&config)?;
             let out = out.unwrap_or_else(|| Path::new("runs").join("bench"));
             let total = (drones.len() * layouts.len()) as u64;

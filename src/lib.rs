@@ -37,6 +37,7 @@ pub mod planning;
 pub mod rng;
 pub mod run;
 pub mod show;
+pub mod showbench;
 pub mod spatial;
 pub mod transport;
 

@@ -168,7 +168,17 @@ fn skybrush_round_trip_is_byte_identical() {
     assert_eq!(read.len(), d.show.drones.len());
     let again = Show::from_samples("again", &read).expect("a show");
     let resampled = again.to_samples(4.0);
-    assert_eq!(resampled, read, "reading what we wrote gives other samples");
+    for (a, b) in resampled.iter().zip(&read) {
+        assert_eq!(a.name, b.name);
+        assert_eq!(a.times_ms, b.times_ms, "{}", a.name);
+        assert_eq!(a.colours, b.colours, "{}", a.name);
+        if let Some(k) = (0..a.positions.len()).find(|&k| a.positions[k] != b.positions[k]) {
+            panic!(
+                "{} at {} ms: read {:?}, resampled {:?}",
+                a.name, a.times_ms[k], b.positions[k], a.positions[k]
+            );
+        }
+    }
     swarmshow::show::files::write_skybrush(&again, &second, 4.0).expect("write");
     let (a, b) = (
         std::fs::read(&first).expect("read"),
@@ -339,8 +349,7 @@ fn bad_input_exits_2_naming_the_problem_and_writes_nothing() {
     let (code, _, err) = cli(&[
         "check",
         example().to_str().expect("utf-8"),
-        "--min-distance",
-        "-1",
+        "--min-distance=-1",
     ]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("min_distance_m"), "{err}");

@@ -246,12 +246,7 @@ impl Segment {
                 let u = ((t - t0) / h).clamp(0.0, 1.0);
                 let (u2, u3) = (u * u, u * u * u);
                 // Hermite basis and its derivatives in u; tangents scale by h.
-                let (h00, h10, h01, h11) = (
-                    2.0 * u3 - 3.0 * u2 + 1.0,
-                    u3 - 2.0 * u2 + u,
-                    -2.0 * u3 + 3.0 * u2,
-                    u3 - u2,
-                );
+                let (h10, h01, h11) = (u3 - 2.0 * u2 + u, -2.0 * u3 + 3.0 * u2, u3 - u2);
                 let (d00, d10, d01, d11) = (
                     6.0 * u2 - 6.0 * u,
                     3.0 * u2 - 4.0 * u + 1.0,
@@ -265,13 +260,15 @@ impl Segment {
                     6.0 * u - 2.0,
                 );
                 let (m0, m1) = (v0 * h, v1 * h);
-                // At the sample times the stored samples come back exactly.
+                // Written as p0 + (p1 − p0) h01 + … (h00 = 1 − h01): the stored samples
+                // come back exactly at the sample times, and a piece between equal
+                // samples with zero tangents stays exactly at them.
                 let p = if u == 0.0 {
                     *p0
                 } else if u == 1.0 {
                     *p1
                 } else {
-                    p0 * h00 + m0 * h10 + p1 * h01 + m1 * h11
+                    p0 + (p1 - p0) * h01 + m0 * h10 + m1 * h11
                 };
                 Kinematics {
                     p,

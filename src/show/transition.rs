@@ -17,11 +17,12 @@
 //! (CAPT, Turpin et al. 2014). Otherwise pairs can come closer than d_min; the planner
 //! finds every such pair (spatial grid on samples, then a refined minimum per
 //! candidate pair). The drones of those pairs are then placed one by one in drone
-//! order (prioritised planning), each with the smallest delay δ_i — a multiple of the
-//! stagger step T/8, up to 2T — that keeps d_min from every drone already placed whose
+//! order (prioritised planning), each with the smallest delay δ_i — a multiple of
+//! [`TIME_QUANTUM_S`], up to 2T — that keeps d_min from every drone already placed whose
 //! path box comes within d_min of its own; drones in no conflict keep δ_i = 0. A drone
-//! no delay can place is refused, naming the pair, the time and the distance. Where
-//! CAPT's spacing holds, this never triggers.
+//! no delay can place goes before the drone blocking it (which is placed again after
+//! it), within a budget; past that the transition is refused, naming the pair, the
+//! time and the distance. Where CAPT's spacing holds, none of this triggers.
 
 use std::collections::BTreeMap;
 
@@ -34,8 +35,8 @@ use crate::show::track::{QUINTIC_PEAK_ACC, QUINTIC_PEAK_VEL, Segment, Track, qui
 pub const TIME_QUANTUM_S: f64 = 0.25;
 /// Share of its end gap a pair that starts or ends closer than d_min keeps in transit.
 pub const TIGHT_PAIR_SHARE: f64 = 0.9;
-/// Largest delay tried for one drone, in stagger steps (of T/8: up to 2T).
-const MAX_STEPS: usize = 16;
+/// Largest delay tried for one drone, in move durations T.
+const MAX_DELAY_MOVES: f64 = 2.0;
 
 /// Why a transition cannot be planned.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -314,7 +315,9 @@ pub fn plan(
         TIME_QUANTUM_S
     };
     let radius = d_min + v_peak * h;
-    let step = quantise_up(move_s / 8.0).max(TIME_QUANTUM_S);
+    // Candidate delays: every quarter second up to twice the move.
+    let step = TIME_QUANTUM_S;
+    let max_steps = (MAX_DELAY_MOVES * move_s / step).ceil() as usize;
     let mut delays = vec![0.0f64; n];
     let mut grid = crate::spatial::SpatialGrid::new();
     let mut points = vec![Vec3::zeros(); n];
@@ -334,7 +337,9 @@ pub fn plan(
     // Prioritised staggering: drones in no conflict keep δ = 0; the others, in drone
     // order, each take the smallest delay (a multiple of the stagger step) that keeps
     // d_min from every drone already placed whose path box comes within d_min of its
-    // own. Drones whose boxes stay apart cannot meet, so one pass settles the plan.
+    // own (drones whose boxes stay apart cannot meet). A drone no delay can place
+    // takes precedence over the drone that blocks it at δ = 0: the blocker is taken
+    // out and placed again after it, within a budget of such bumps.
     let mut conflicted: Vec<usize> = synced
         .iter()
         .filter(|&(&(i, j), c)| c.1 < limit(i, j))
@@ -356,14 +361,14 @@ pub fn plan(
         let (a, b) = (&boxes[i], &boxes[j]);
         (0..3).all(|k| a.0[k] <= b.1[k] && b.0[k] <= a.1[k])
     };
-    for &i in &conflicted {
+    let mut queue: std::collections::VecDeque<usize> = conflicted.iter().copied().collect();
+    let mut bumps_left = 8 * conflicted.len() + 16;
+    while let Some(i) = queue.pop_front() {
         let others: Vec<usize> = (0..n)
             .filter(|&j| j != i && placed[j] && overlap(i, j))
             .collect();
-        let mut worst_seen: Option<(usize, f64, f64)> = None;
-        let mut chosen = None;
-        for m in 0..=MAX_STEPS {
-            let delay = step * m as f64;
+        // The closest clash at each delay: (other drone, time, distance).
+        let clash_at = |delay: f64| {
             let mut clash: Option<(usize, f64, f64)> = None;
             for &j in &others {
                 let lo = t0 + delay.min(delays[j]);
@@ -373,30 +378,50 @@ pub fn plan(
                     clash = Some((j, tm, d));
                 }
             }
-            match clash {
-                None => {
-                    chosen = Some(delay);
-                    break;
-                }
+            clash
+        };
+        let first = clash_at(0.0);
+        let mut best_miss = first;
+        let mut chosen = first.is_none().then_some(0.0);
+        for m in 1..=max_steps {
+            if chosen.is_some() {
+                break;
+            }
+            let delay = step * m as f64;
+            match clash_at(delay) {
+                None => chosen = Some(delay),
                 Some(c) => {
-                    if worst_seen.is_none_or(|w| c.2 > w.2) {
-                        worst_seen = Some(c);
+                    if best_miss.is_none_or(|w| c.2 > w.2) {
+                        best_miss = Some(c);
                     }
                 }
             }
         }
-        let Some(delay) = chosen else {
-            let (j, t_s, distance_m) = worst_seen.unwrap_or((i, t0, 0.0));
-            return Err(TransitionError::Conflict {
-                a: i.min(j),
-                b: i.max(j),
-                t_s,
-                distance_m,
-                min_distance_m: d_min,
-            });
-        };
-        delays[i] = delay;
-        placed[i] = true;
+        if let Some(delay) = chosen {
+            delays[i] = delay;
+            placed[i] = true;
+            continue;
+        }
+        match first {
+            Some((j, _, _)) if bumps_left > 0 => {
+                // i goes before its blocker: j waits in the queue, i tries again first.
+                bumps_left -= 1;
+                placed[j] = false;
+                delays[j] = 0.0;
+                queue.push_front(j);
+                queue.push_front(i);
+            }
+            _ => {
+                let (j, t_s, distance_m) = best_miss.unwrap_or((i, t0, 0.0));
+                return Err(TransitionError::Conflict {
+                    a: i.min(j),
+                    b: i.max(j),
+                    t_s,
+                    distance_m,
+                    min_distance_m: d_min,
+                });
+            }
+        }
     }
     let span = delays.iter().copied().fold(0.0f64, f64::max) + move_s;
     let (check, closest) = find_conflicts(
