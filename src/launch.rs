@@ -283,7 +283,7 @@ fn fly_plant(opts: &PlantProcessOptions) -> Result<(Summary, PlantStats)> {
             flown = start.elapsed();
         }
         if let Some(b) = &bar
-            && (done % 256 == 0 || done == total)
+            && (done.is_multiple_of(256) || done == total)
         {
             b.set_position(done);
         }

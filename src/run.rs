@@ -415,7 +415,7 @@ pub fn run_in_process(
     let bar = progress.then(|| progress_bar(tick_count(scenario, &plan), "flying"));
     let mut report = |done: u64, total: u64| {
         if let Some(b) = &bar
-            && (done % 256 == 0 || done == total)
+            && (done.is_multiple_of(256) || done == total)
         {
             b.set_position(done);
         }

@@ -4,7 +4,8 @@
 //!
 //! The benchmark show is generated for any N: a home grid at 4.5 m → a horizontal
 //! grid at 4.5 m → a sphere → the grid turned by 45° and spread to 5 m → landing, with the
-//! optimal assignment in every transition. Its ceiling is raised to 400 m so that a
+//! optimal assignment in every transition, each formation held 6 minutes so that the
+//! show lasts over 20 minutes (the check then covers 20 minutes at 4 fps). Its ceiling is raised to 400 m so that a
 //! 10,000-drone sphere at a 3 m minimum distance fits.
 
 use std::time::Instant;
@@ -45,7 +46,7 @@ pub struct ShowBench {
 /// The most nearly square rows × cols = n (rows ≤ cols).
 fn grid_dims(n: usize) -> (usize, usize) {
     let mut rows = (n as f64).sqrt().floor() as usize;
-    while rows > 1 && n % rows != 0 {
+    while rows > 1 && !n.is_multiple_of(rows) {
         rows -= 1;
     }
     (rows.max(1), n / rows.max(1))
@@ -71,7 +72,7 @@ altitude_m = 6.0
 [[steps]]
 kind = "formation"
 name = "grid"
-hold_s = 10.0
+hold_s = 360.0
 [[steps.parts]]
 shape = "grid"
 rows = {rows}
@@ -82,7 +83,7 @@ center = [0.0, 0.0, 30.0]
 [[steps]]
 kind = "formation"
 name = "sphere"
-hold_s = 10.0
+hold_s = 360.0
 colour = "rainbow"
 [[steps.parts]]
 shape = "sphere"
@@ -91,7 +92,7 @@ center = [0.0, 0.0, {z}]
 [[steps]]
 kind = "formation"
 name = "turned grid"
-hold_s = 10.0
+hold_s = 360.0
 [[steps.parts]]
 shape = "grid"
 rows = {rows}
@@ -113,7 +114,7 @@ pub fn measure(n: usize) -> Result<ShowBench, ShowError> {
     let Design { show, entries } = compile(&board, &FormationFiles::new(), &mut |_, _| {})
         .map_err(|error| ShowError::Design {
             path: "bench storyboard".into(),
-            error,
+            error: Box::new(error),
         })?;
     let design_s = started.elapsed().as_secs_f64();
     let started = Instant::now();

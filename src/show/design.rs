@@ -54,7 +54,7 @@ pub enum DesignError {
         /// Why, with the drones named.
         message: String,
         /// The planner's error.
-        error: TransitionError,
+        error: Box<TransitionError>,
     },
     /// A travel's path cannot be planned.
     #[error("{field} (travel \"{name}\"): {error}")]
@@ -64,7 +64,7 @@ pub enum DesignError {
         /// Name of the travel.
         name: String,
         /// Why.
-        error: PlanError,
+        error: Box<PlanError>,
     },
     /// A static-formation CSV could not be read.
     #[error("{field}: {error}")]
@@ -436,7 +436,7 @@ fn transition_error(at: &str, name: &str, error: TransitionError) -> DesignError
         field: at.to_string(),
         name: name.to_string(),
         message: error.describe(drone_name),
-        error,
+        error: Box::new(error),
     }
 }
 
@@ -751,6 +751,6 @@ fn travel_plan(
     .map_err(|error| DesignError::Travel {
         field: at.to_string(),
         name: tv.name.clone(),
-        error,
+        error: Box::new(error),
     })
 }

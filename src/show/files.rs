@@ -21,7 +21,7 @@ pub enum ShowError {
         /// The storyboard file.
         path: String,
         /// Why.
-        error: DesignError,
+        error: Box<DesignError>,
     },
     /// A Skybrush file is unreadable or invalid.
     #[error(transparent)]
@@ -81,7 +81,7 @@ pub fn design_file(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> Result<De
     let shown = path.display().to_string();
     let wrap = |error| ShowError::Design {
         path: shown.clone(),
-        error,
+        error: Box::new(error),
     };
     let files = design::load_files(&board, base).map_err(wrap)?;
     design::compile(&board, &files, progress).map_err(wrap)

@@ -489,7 +489,7 @@ impl Storyboard {
         if h.rows == 0 || h.cols == 0 {
             return bad("home", "rows and cols must be at least 1".into());
         }
-        let cells = h.rows.checked_mul(h.cols).unwrap_or(usize::MAX);
+        let cells = h.rows.saturating_mul(h.cols);
         if cells > MAX_SHOW_DRONES && h.count.is_none() {
             return bad(
                 "home",
@@ -541,7 +541,11 @@ impl Storyboard {
             finite_range(&format!("{f}.radius"), o.radius, 1e-3, 1e4)?;
             finite_range(&format!("{f}.center[0]"), o.center[0], -1e5, 1e5)?;
             finite_range(&format!("{f}.center[1]"), o.center[1], -1e5, 1e5)?;
-            if !(o.z_max > o.z_min) || !o.z_max.is_finite() || !o.z_min.is_finite() {
+            if o.z_max <= o.z_min
+                || !o.z_max.is_finite()
+                || !o.z_min.is_finite()
+                || o.z_max.is_nan()
+            {
                 return bad(
                     &f,
                     format!("z_max {} must exceed z_min {}", o.z_max, o.z_min),

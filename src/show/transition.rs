@@ -472,6 +472,9 @@ pub fn plan(
     })
 }
 
+/// Pairs (i < j) → (time, distance) of their refined closest approach.
+type Conflicts = BTreeMap<(usize, usize), (f64, f64)>;
+
 /// The pairs that may come closer than `d_min` during the transition, with the time
 /// and distance of their refined closest approach, and the closest approach of any
 /// pair seen (m). A pair is refined when its sampled distance is below d_min plus
@@ -488,8 +491,8 @@ fn find_conflicts(
     grid: &mut crate::spatial::SpatialGrid,
     points: &mut [Vec3],
     pairs: &mut Vec<(u32, u32, f64)>,
-) -> (BTreeMap<(usize, usize), (f64, f64)>, f64) {
-    let mut out: BTreeMap<(usize, usize), (f64, f64)> = BTreeMap::new();
+) -> (Conflicts, f64) {
+    let mut out = Conflicts::new();
     let mut closest = f64::INFINITY;
     let n = points.len();
     let mut speed = vec![0.0f64; n];
