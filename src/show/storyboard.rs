@@ -23,7 +23,7 @@
 //! center = [0.0, 0.0, 40.0]
 //! ```
 //!
-//! Compiling a storyboard into per-drone trajectories is [`super::compile`]; this module
+//! Compiling a storyboard into per-drone trajectories is [`super::design::compile`]; this module
 //! only reads and checks the file. Field paths in errors are dotted like
 //! `steps[2].parts[0].radius_m`.
 
