@@ -180,12 +180,15 @@ pub fn design_summary(show: &Show, entries: &[EntryReport]) -> String {
         .iter()
         .filter(|e| e.kind == EntryKind::Travel)
         .count();
+    let plural = |n: usize, one: &str| format!("{n} {one}{}", if n == 1 { "" } else { "s" });
     let mut out = format!(
-        "show              {} ({} drones, {formations} formations, {travels} travels)\n\
+        "show              {} ({} drones, {}, {})\n\
          duration          {:.2} s\n\
          timeline          start      move      hold   staggered   Σd² / lower bound   closest\n",
         show.name,
         show.drones.len(),
+        plural(formations, "formation"),
+        plural(travels, "travel"),
         show.duration_s
     );
     for e in entries {
