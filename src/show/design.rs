@@ -1,5 +1,5 @@
 //! Compiling a [`Storyboard`] into a [`Show`]: home grid → takeoff → formations and
-//! travels → landing (docs/design.md §9).
+//! travels → landing (docs/shows.md).
 //!
 //! 1. The home grid gives the drones, in drone order (row by row), named `Drone 1` …
 //!    `Drone N`. Takeoff is a synchronised vertical climb to `takeoff.altitude_m`.

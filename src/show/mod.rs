@@ -1,4 +1,4 @@
-//! Drone light shows (docs/design.md §9): a show is N drones, each with a designed
+//! Drone light shows (docs/shows.md): a show is N drones, each with a designed
 //! trajectory P_i^d(t) (position, velocity, acceleration at any t, continuous in
 //! position and velocity) and a designed LED colour c_i(t).
 //!

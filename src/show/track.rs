@@ -1,4 +1,4 @@
-//! One drone's designed trajectory P_i^d(t) and LED colour c_i(t) (docs/design.md §9).
+//! One drone's designed trajectory P_i^d(t) and LED colour c_i(t) (docs/shows.md).
 //!
 //! A designed [`Track`] is a chain of [`Segment`]s that meet at rest: holds, straight
 //! moves on the quintic smoothstep, rigid travels along a leader [`Plan`], and cubic

@@ -1,6 +1,6 @@
 //! Transitions between formations: the shortest synchronised duration within the
 //! show's limits, and staggered departures where straight paths come too close
-//! (docs/design.md §9).
+//! (docs/shows.md).
 //!
 //! Drone i flies the straight line A_i → B_i on the quintic smoothstep s(τ), τ = (t −
 //! t0 − δ_i)/T, so it leaves at rest and arrives at rest. Its peak horizontal speed is
