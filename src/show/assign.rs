@@ -235,7 +235,7 @@ fn arr(v: &Vec3) -> P3 {
 }
 
 /// The one cost function every part of this module uses, so that bounds and costs agree to the
-/// bit. Written without `mul_add` (house rule: identical results on every target).
+/// bit. Written without fused multiply-adds (house rule: identical results on every target).
 #[inline(always)]
 fn sq_dist(a: &P3, b: &P3) -> f64 {
     let dx = a[0] - b[0];
@@ -1597,13 +1597,11 @@ mod tests {
                         continue;
                     }
                     let c0 = cpu_s();
-                    let t0 = std::time::Instant::now();
                     let out = auction(&a, &b, *tuning);
-                    let wall = t0.elapsed().as_secs_f64();
                     let cpu = cpu_s() - c0;
                     let asg = &out.assignment;
                     eprintln!(
-                        "{n:>6} {name:<13} {tname:<9} wall {wall:6.2} s cpu {cpu:6.2} s  bids/N {:5.1} searches/N {:5.1} phases {:2}  cost {:.6e}  factor {:.9}",
+                        "{n:>6} {name:<13} {tname:<9} cpu {cpu:6.2} s  bids/N {:5.1} searches/N {:5.1} phases {:2}  cost {:.6e}  factor {:.9}",
                         out.bids as f64 / n as f64,
                         out.searches as f64 / n as f64,
                         out.phases,
