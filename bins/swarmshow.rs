@@ -246,8 +246,9 @@ enum Command {
     },
 }
 
+/// A scenario file; a show scenario (`[show]`) also loads the show it names.
 fn load(path: &Path) -> Result<Scenario> {
-    Ok(Scenario::load(path)?)
+    Ok(swarmshow::show::fly::load_scenario(path)?.0)
 }
 
 /// Apply command-line overrides and validate the result again.

@@ -125,6 +125,42 @@ pub struct Scenario {
     /// Scheduled faults: lost and delayed links, crashed and frozen drones, noise, gusts.
     #[serde(default)]
     pub faults: Vec<crate::faults::Fault>,
+    /// A light show to fly: its drones, starts, graph and airspace come from it
+    /// (`crate::show::fly`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub show: Option<ShowConfig>,
+    /// The show's designed trajectories, once loaded (never in the file: a run
+    /// directory carries them as `show.bin`).
+    #[serde(skip)]
+    pub show_flight: Option<std::sync::Arc<crate::show::fly::ShowFlight>>,
+}
+
+/// The show a scenario flies (`[show]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShowConfig {
+    /// A storyboard (.toml) or a Skybrush zipped CSV (.zip), relative to the scenario
+    /// file.
+    pub file: String,
+    /// Each drone's communication neighbours: its k nearest in the first formation (4).
+    #[serde(default = "default_k_nearest")]
+    pub k_nearest: usize,
+    /// Pinning gain b_i of every drone (1.0: every drone carries its own trajectory).
+    #[serde(default = "default_show_pinning")]
+    pub pinning: f64,
+    /// Flight time after the designed show ends, s (3.0).
+    #[serde(default = "default_hold_after")]
+    pub hold_after_s: f64,
+}
+
+fn default_k_nearest() -> usize {
+    4
+}
+fn default_show_pinning() -> f64 {
+    1.0
+}
+fn default_hold_after() -> f64 {
+    3.0
 }
 
 /// Time stepping, seed and logging.

@@ -396,7 +396,12 @@ pub fn run_drone_process(opts: &DroneProcessOptions) -> Result<DroneExit> {
         batch_scheduling();
     }
     let topology = Topology::of(&scenario);
-    let mut node = DroneNode::new(&scenario, Arc::new(plan), opts.drone);
+    let show = dir.show_of(&scenario)?;
+    let mut node = crate::run::with_show(
+        DroneNode::new(&scenario, Arc::new(plan), opts.drone),
+        show.as_deref(),
+        opts.drone,
+    );
     let mut link = IoxDroneLink::create(
         &opts.run_id,
         &topology,

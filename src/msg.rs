@@ -166,6 +166,11 @@ pub struct Telemetry {
     pub neighbours_used: u32,
     /// Number of repulsion terms evaluated inside R_s (capped force).
     pub apf_capped: u32,
+    /// LED colour the drone shows this tick (R, G, B, unused), 0–255; dark (0) outside
+    /// shows and for a lost drone.
+    pub led: [u8; 4],
+    /// Padding, always zero.
+    pub _pad_led: u32,
 }
 
 /// Drone i → plant at tick k: the actuation to apply during the next period.

@@ -18,6 +18,7 @@ use crate::log::{Event, EventKind, LogError, LogFrame, LogHeader, Record, Record
 use crate::msg::{Command, SensorFrame};
 use crate::node::{DroneNode, Plant};
 use crate::planning::{Plan, PlanError};
+use crate::show::fly::ShowFlight;
 use crate::transport::local::ThreadedSwarm;
 use crate::transport::sequential::SequentialLink;
 use crate::transport::{Layout, PlantLink, TransportError};
@@ -45,6 +46,9 @@ pub enum RunError {
     /// The scenario does not fit the flight (e.g. a fault after the last tick).
     #[error("{0}")]
     Invalid(String),
+    /// The show of a show scenario is missing or does not fit it.
+    #[error("{0}")]
+    Show(String),
     /// The layout cannot be flown by this function.
     #[error("{0}")]
     Unsupported(String),
@@ -69,7 +73,40 @@ impl RunDir {
         };
         write_atomic(&rd.scenario(), scenario.to_toml().as_bytes())?;
         plan.save(rd.plan())?;
+        if let Some(show) = &scenario.show_flight {
+            show.save(&rd.show())
+                .map_err(|e| RunError::Show(e.to_string()))?;
+        }
         Ok(rd)
+    }
+
+    /// `show.bin`: the designed show of a show scenario.
+    pub fn show(&self) -> PathBuf {
+        self.dir.join("show.bin")
+    }
+
+    /// The designed show a show scenario flies: the one it carries, or `show.bin` of
+    /// this directory (as the plant and drone processes read it). `None` for a scenario
+    /// without `[show]`.
+    pub fn show_of(&self, scenario: &Scenario) -> Result<Option<Arc<ShowFlight>>, RunError> {
+        if scenario.show.is_none() {
+            return Ok(None);
+        }
+        let show = match &scenario.show_flight {
+            Some(s) => s.clone(),
+            None => {
+                Arc::new(ShowFlight::load(&self.show()).map_err(|e| RunError::Show(e.to_string()))?)
+            }
+        };
+        if show.len() != scenario.n() {
+            return Err(RunError::Show(format!(
+                "{}: {} drones, the scenario has {}",
+                self.show().display(),
+                show.len(),
+                scenario.n()
+            )));
+        }
+        Ok(Some(show))
     }
 
     /// `scenario.toml`.
@@ -163,6 +200,7 @@ pub struct Flight {
     plan: Arc<Plan>,
     plant: Plant,
     offsets: Vec<Vec3>,
+    show: Option<Arc<ShowFlight>>,
     metrics: FlightMetrics,
     hash: StateHash,
     recorder: Recorder,
@@ -196,6 +234,7 @@ impl Flight {
         Ok(Self {
             scenario: scenario.clone(),
             offsets: scenario.drones.iter().map(|d| v3(d.offset)).collect(),
+            show: dir.show_of(scenario)?,
             metrics: FlightMetrics::new(
                 scenario.n(),
                 scenario.obstacles.len(),
@@ -327,7 +366,10 @@ impl Flight {
             for (i, b) in self.plant.bodies().iter().enumerate() {
                 states[i] = b.to_array();
                 positions[i] = b.p;
-                desired[i] = leader - self.offsets[i];
+                desired[i] = match &self.show {
+                    Some(show) => show.tracks[i].eval(t).p,
+                    None => leader - self.offsets[i],
+                };
             }
             self.hash.tick(k, self.plant.alive(), &states, &commands);
             let new_events = self.metrics.update(
@@ -398,6 +440,17 @@ fn live_count(alive: &[bool]) -> u32 {
     alive.iter().filter(|a| **a).count() as u32
 }
 
+/// Drone `i` of a show tracks its own designed trajectory and colour.
+pub fn with_show(node: DroneNode, show: Option<&ShowFlight>, i: usize) -> DroneNode {
+    match show {
+        Some(s) => node.with_reference(crate::node::drone::Reference::Show {
+            track: Arc::new(s.tracks[i].clone()),
+            colour: Arc::new(s.colours[i].clone()),
+        }),
+        None => node,
+    }
+}
+
 /// Fly `scenario` in one process (`sequential` or `threads`), writing the run
 /// directory `out`. The plan is made first unless given.
 pub fn run_in_process(
@@ -437,8 +490,15 @@ pub fn fly_in_process(
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Summary, RunError> {
     let plan = Arc::new(plan);
+    let show = dir.show_of(scenario)?;
     let nodes: Vec<DroneNode> = (0..scenario.n())
-        .map(|i| DroneNode::new(scenario, plan.clone(), i))
+        .map(|i| {
+            with_show(
+                DroneNode::new(scenario, plan.clone(), i),
+                show.as_deref(),
+                i,
+            )
+        })
         .collect();
     let flight = Flight::new(scenario, plan, layout, dir)?;
     match layout {

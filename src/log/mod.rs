@@ -21,7 +21,7 @@ use crate::msg::{Command, StateVector};
 /// First bytes of every log file.
 pub const LOG_MAGIC: &[u8; 8] = b"SWSHLOG\0";
 /// Version of the record layout; bumped on any change of [`Record`].
-pub const LOG_FORMAT_VERSION: u32 = 1;
+pub const LOG_FORMAT_VERSION: u32 = 2;
 
 /// Why a log could not be written or read.
 #[derive(Debug, thiserror::Error)]

@@ -2,7 +2,8 @@
 //!
 //! Input: its [`SensorFrame`] of tick k and the shares its graph neighbours published
 //! at tick k − delay. Output: its own [`Share`] of tick k and the [`Command`] for the
-//! plant. Pipeline: tracking errors P̃, Ṽ against the slot P_i^d = P_0 − Δ_i0 → U^P
+//! plant. Pipeline: tracking errors P̃, Ṽ against the reference P_i^d (the slot
+//! P_0 − Δ_i0, or a show drone's own trajectory) → U^P
 //! (consensus + pinning + F^APF, optional feedforward) → thrust and desired attitude
 //! → command filter → backstepping moments with the ESO's D̂ → ESO update.
 
@@ -21,13 +22,59 @@ use crate::faults::{DroneFault, FaultSchedule};
 use crate::msg::{Command, SensorFrame, Share, Telemetry};
 use crate::node::board::{Selected, ShareBoard};
 use crate::planning::Plan;
+use crate::show::track::{ColourTrack, Track};
+
+/// Where a drone must be: its desired trajectory P_i^d(t).
+#[derive(Debug, Clone)]
+pub enum Reference {
+    /// The paper's formation: P_i^d(t) = P_0(t) − Δ_i0 behind the virtual leader.
+    Formation {
+        /// The leader's path P_0(t).
+        plan: Arc<Plan>,
+        /// The formation offset Δ_i0, m.
+        offset: Vec3,
+    },
+    /// A show drone's own designed trajectory and LED colour.
+    Show {
+        /// P_i^d(t), Ṗ_i^d(t), P̈_i^d(t).
+        track: Arc<Track>,
+        /// c_i(t).
+        colour: Arc<ColourTrack>,
+    },
+}
+
+impl Reference {
+    /// P_i^d, Ṗ_i^d and P̈_i^d at `t`.
+    pub fn at(&self, t: f64) -> (Vec3, Vec3, Vec3) {
+        match self {
+            Reference::Formation { plan, offset } => {
+                let s = plan.sample(t);
+                (s.p - offset, s.v, s.a)
+            }
+            Reference::Show { track, .. } => {
+                let k = track.eval(t);
+                (k.p, k.v, k.a)
+            }
+        }
+    }
+
+    /// The LED colour at `t` (dark for a formation flight).
+    pub fn led(&self, t: f64) -> [u8; 4] {
+        match self {
+            Reference::Formation { .. } => [0; 4],
+            Reference::Show { colour, .. } => {
+                let c = colour.at(t);
+                [c[0], c[1], c[2], 0]
+            }
+        }
+    }
+}
 
 /// The controllers and observer of one drone.
 #[derive(Debug, Clone)]
 pub struct DroneNode {
     id: usize,
-    plan: Arc<Plan>,
-    offset: Vec3,
+    reference: Reference,
     pinning: f64,
     weights: Vec<f64>,
     board: ShareBoard,
@@ -69,7 +116,10 @@ impl DroneNode {
         });
         Self {
             id,
-            offset: v3(scenario.drones[id].offset),
+            reference: Reference::Formation {
+                plan,
+                offset: v3(scenario.drones[id].offset),
+            },
             pinning: graph.pinning(id),
             weights: neighbours.iter().map(|&(_, w)| w).collect(),
             board: ShareBoard::new(
@@ -101,8 +151,13 @@ impl DroneNode {
             eso,
             neighbour_errors: Vec::with_capacity(neighbours.len()),
             faults: FaultSchedule::new(&scenario.faults, scenario.simulation.seed),
-            plan,
         }
+    }
+
+    /// Track `reference` instead of the formation slot (a show drone's own trajectory).
+    pub fn with_reference(mut self, reference: Reference) -> Self {
+        self.reference = reference;
+        self
     }
 
     /// This drone's id.
@@ -138,9 +193,9 @@ impl DroneNode {
         let k = frame.tick;
         let t = k as f64 * self.dt;
         let state = BodyState::from_array(&frame.state);
-        let slot = self.plan.sample(t);
-        let p_err = state.p - (slot.p - self.offset);
-        let v_err = state.v - slot.v;
+        let (p_d, v_d, a_d) = self.reference.at(t);
+        let p_err = state.p - p_d;
+        let v_err = state.v - v_d;
 
         // Consensus over the neighbours that are alive and have a usable share of
         // tick k − delay, in drone-id order.
@@ -172,7 +227,7 @@ impl DroneNode {
         };
         u += f_apf;
         if self.feedforward {
-            u += slot.a;
+            u += a_d;
         }
 
         let mut telemetry = Telemetry {
@@ -182,6 +237,7 @@ impl DroneNode {
             v_err: v_err.into(),
             neighbours_used: self.neighbour_errors.len() as u32,
             apf_capped: capped,
+            led: self.reference.led(t),
             ..Telemetry::default()
         };
         let mut command = Command {

@@ -23,6 +23,9 @@ pub enum ShowError {
         /// Why.
         error: Box<DesignError>,
     },
+    /// The scenario of a show flight is invalid.
+    #[error(transparent)]
+    Scenario(#[from] crate::config::ConfigError),
     /// A Skybrush file is unreadable or invalid.
     #[error(transparent)]
     Skybrush(#[from] SkybrushError),

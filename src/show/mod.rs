@@ -24,6 +24,7 @@ pub mod assign;
 pub mod check;
 pub mod design;
 pub mod files;
+pub mod fly;
 pub mod shapes;
 pub mod skybrush;
 pub mod storyboard;
@@ -49,7 +50,7 @@ pub struct ShowDrone {
 }
 
 /// What a stretch of the show's timeline is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EntryKind {
     /// The climb from the home grid.
@@ -64,7 +65,7 @@ pub enum EntryKind {
 
 /// One stretch of the timeline: moving from `t_start` to `t_arrive`, then holding
 /// until `t_end`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Entry {
     /// Name of the formation or travel (`takeoff`, `landing` for those).
     pub name: String,

@@ -13,6 +13,8 @@
 
 use std::sync::Arc;
 
+use serde::{Deserialize, Serialize};
+
 use crate::Vec3;
 use crate::planning::Plan;
 use crate::show::check::Kinematics;
@@ -34,7 +36,7 @@ pub fn quintic(tau: f64) -> (f64, f64, f64) {
 }
 
 /// One piece of a designed trajectory.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Segment {
     /// At rest at `p` from `t0` to `t1`.
     Hold {
@@ -88,7 +90,7 @@ pub enum Segment {
 /// Samples of an imported trajectory, interpolated by cubic Hermite pieces whose
 /// tangents are the mean of the neighbouring secants (zero at both ends and next to
 /// a sample equal to its neighbour, so holds stay still).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SampledPath {
     times: Vec<f64>,
     positions: Vec<Vec3>,
@@ -282,7 +284,7 @@ impl Segment {
 
 /// A drone's designed trajectory: segments in time order, each starting where and when
 /// the previous one ended.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Track {
     segments: Vec<Segment>,
 }
@@ -302,6 +304,42 @@ impl Track {
     /// A track from its segments (in time order, contiguous); `None` when empty.
     pub fn from_segments(segments: Vec<Segment>) -> Option<Self> {
         (!segments.is_empty()).then_some(Self { segments })
+    }
+
+    /// Whether the track can be evaluated: at least one segment, finite times and
+    /// points, segments in time order, positive move durations, valid samples (a track
+    /// read from a file is checked with this before it is flown).
+    pub fn is_well_formed(&self) -> bool {
+        let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
+        let mut last = f64::NEG_INFINITY;
+        !self.segments.is_empty()
+            && self.segments.iter().all(|s| {
+                let ok = match s {
+                    Segment::Hold { t0, t1, p } => t0 <= t1 && finite(p),
+                    Segment::Move {
+                        duration, from, to, ..
+                    } => *duration > 0.0 && finite(from) && finite(to),
+                    Segment::Travel { start, plan, .. } => {
+                        finite(start) && plan.duration().is_finite()
+                    }
+                    Segment::Hermite {
+                        t0,
+                        t1,
+                        p0,
+                        v0,
+                        p1,
+                        v1,
+                    } => t0 < t1 && finite(p0) && finite(v0) && finite(p1) && finite(v1),
+                    Segment::Sampled(sp) => {
+                        SampledPath::new(sp.times.clone(), sp.positions.clone()).is_some()
+                            && sp.positions.iter().all(finite)
+                    }
+                };
+                let t0 = s.t0();
+                let in_order = t0.is_finite() && s.t1().is_finite() && t0 >= last - 1e-9;
+                last = s.t1();
+                ok && in_order
+            })
     }
 
     /// The segments in time order.
@@ -371,7 +409,7 @@ impl Track {
 pub type Rgb = [u8; 3];
 
 /// A drone's LED colour over time: keys with linear fades between them.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct ColourTrack {
     keys: Vec<(f64, Rgb)>,
 }
