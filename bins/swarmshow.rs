@@ -194,13 +194,14 @@ enum Command {
     },
     /// Safety check of a show as Skybrush Studio checks one: minimum distance above
     /// the minimum navigation altitude, maximum altitude, horizontal and vertical
-    /// speed, acceleration. SHOW is a storyboard (.toml) or a Skybrush zipped CSV (.zip).
+    /// speed, acceleration. SHOW is a storyboard (.toml), a Skybrush zipped CSV (.zip),
+    /// or the run directory of a flown show (then also its drift from the design).
     ///
     /// Limits come from the storyboard (Skybrush Studio's defaults for a zip); the
     /// options override them. Exit status: 0 when the show passes; 4 when it breaks a
     /// limit; 2 for bad input; 1 when the report cannot be written.
     Check {
-        /// The show: a storyboard (.toml) or a Skybrush zipped CSV (.zip).
+        /// The show: a storyboard (.toml), a Skybrush zipped CSV (.zip) or a run directory.
         show: PathBuf,
         /// Also write the report as JSON here.
         #[arg(long, value_name = "FILE")]
@@ -450,18 +451,33 @@ fn bench_shows(sizes: &[usize], json: Option<PathBuf>) -> Result<ExitCode> {
 
 fn check(show: &Path, json: Option<PathBuf>, fps: f64, limits: &LimitArgs) -> Result<ExitCode> {
     show_files::validate_fps("--fps", fps)?;
-    let (bar, mut progress) = show_progress("reading");
-    let loaded = show_files::load(show, &mut progress);
-    bar.finish_and_clear();
-    let loaded = loaded?;
-    let lim = limits.apply(loaded.limits.clone());
-    let (bar, mut progress) = show_progress("checking");
-    let report = show_files::check_show(&loaded.show, &lim, fps, &mut progress);
-    bar.finish_and_clear();
-    let report = report?;
+    let (report, drift) = if show.is_dir() {
+        let (bar, mut progress) = show_progress("checking");
+        let r = show_files::check_run(show, |l| limits.apply(l), fps, &mut progress);
+        bar.finish_and_clear();
+        let (report, drift) = r?;
+        (report, Some(drift))
+    } else {
+        let (bar, mut progress) = show_progress("reading");
+        let loaded = show_files::load(show, &mut progress);
+        bar.finish_and_clear();
+        let loaded = loaded?;
+        let lim = limits.apply(loaded.limits.clone());
+        let (bar, mut progress) = show_progress("checking");
+        let report = show_files::check_show(&loaded.show, &lim, fps, &mut progress);
+        bar.finish_and_clear();
+        (report?, None)
+    };
     println!("{report}");
+    if let Some(d) = &drift {
+        println!("{d}");
+    }
     if let Some(p) = json {
-        write_json(&p, &report.to_json())?;
+        let text = match &drift {
+            Some(d) => show_files::flown_json(&report, d),
+            None => report.to_json(),
+        };
+        write_json(&p, &text)?;
         println!("report            {}", p.display());
     }
     Ok(if report.passed() {

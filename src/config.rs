@@ -289,6 +289,11 @@ pub struct ControlConfig {
     pub filter_zeta: f64,
     /// Add the leader's acceleration P̈_i^d to U^P (not in the paper; false).
     pub acceleration_feedforward: bool,
+    /// Bandwidth ω_o of the translational disturbance observer, rad/s: an ESO on the
+    /// position loop whose estimate ŵ of the unmodelled acceleration (wind) is taken
+    /// out of U^P (not in the paper; absent: off; 1.5 recommended, `control::tdo`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub translational_observer_rad_s: Option<f64>,
     /// What to do when a neighbour's share is missing (`hold`).
     pub stale_neighbour: StalePolicy,
     /// Oldest share, in ticks, that `hold` keeps using (25).
@@ -311,6 +316,7 @@ impl Default for ControlConfig {
             filter_wn: 40.0,
             filter_zeta: 1.0,
             acceleration_feedforward: false,
+            translational_observer_rad_s: None,
             stale_neighbour: StalePolicy::Hold,
             max_age_ticks: 25,
         }
@@ -623,6 +629,9 @@ impl Scenario {
 
     fn validate_control(&self) -> Check {
         let c = &self.control;
+        if let Some(w) = c.translational_observer_rad_s {
+            range("control.translational_observer_rad_s", w, 0.01, 50.0)?;
+        }
         let dt = self.simulation.dt;
         for (name, g) in [
             ("control.k1_p", c.k1_p),

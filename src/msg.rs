@@ -166,6 +166,8 @@ pub struct Telemetry {
     pub neighbours_used: u32,
     /// Number of repulsion terms evaluated inside R_s (capped force).
     pub apf_capped: u32,
+    /// Translational observer's wind estimate ŵ taken out of U^P, m/s² (zero when off).
+    pub w_hat: [f64; 3],
     /// LED colour the drone shows this tick (R, G, B, unused), 0–255; dark (0) outside
     /// shows and for a lost drone.
     pub led: [u8; 4],

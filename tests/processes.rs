@@ -684,3 +684,14 @@ fn bench_processes_vs_threads() {
         }
     }
 }
+
+/// The small show (16 drones, three formations, its own trajectories, LED colours)
+/// flies the same flight in processes, threads and sequential.
+#[test]
+fn small_show_flies_the_same_in_every_layout() {
+    let (scenario, show) =
+        swarmshow::show::fly::load_scenario(&repo().join("config/shows/small_calm.toml"))
+            .expect("show scenario");
+    assert!(show.is_some_and(|s| s.len() == 16));
+    all_layouts_agree(scenario, "show");
+}

@@ -13,6 +13,7 @@ pub mod attitude;
 pub mod consensus;
 pub mod eso;
 pub mod strategy;
+pub mod tdo;
 pub mod thrust;
 
 #[cfg(test)]

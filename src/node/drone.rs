@@ -16,6 +16,7 @@ use crate::control::attitude::{BacksteppingAttitude, CommandFilter};
 use crate::control::consensus::{ConsensusLaw, NeighbourError};
 use crate::control::eso::ExtendedStateObserver;
 use crate::control::strategy::Strategy;
+use crate::control::tdo::{ObserverGains, TranslationalObserver};
 use crate::control::thrust::thrust_attitude;
 use crate::dynamics::quadrotor::{BodyState, Model};
 use crate::faults::{DroneFault, FaultSchedule};
@@ -93,6 +94,7 @@ pub struct DroneNode {
     filter: CommandFilter,
     attitude: BacksteppingAttitude,
     eso: Option<ExtendedStateObserver>,
+    tdo: Option<TranslationalObserver>,
     neighbour_errors: Vec<NeighbourError>,
     faults: FaultSchedule,
 }
@@ -149,6 +151,9 @@ impl DroneNode {
                 inertia,
             },
             eso,
+            tdo: c.translational_observer_rad_s.map(|w| {
+                TranslationalObserver::new(ObserverGains::from_bandwidth(w), start.p, start.v)
+            }),
             neighbour_errors: Vec::with_capacity(neighbours.len()),
             faults: FaultSchedule::new(&scenario.faults, scenario.simulation.seed),
         }
@@ -229,6 +234,14 @@ impl DroneNode {
         if self.feedforward {
             u += a_d;
         }
+        // The translational observer's wind estimate is taken out of U^P, and it is
+        // told the U^P actually commanded (after that), so ŵ converges to w, not w/2.
+        let mut w_hat = Vec3::zeros();
+        if let Some(o) = self.tdo.as_mut() {
+            w_hat = o.estimate();
+            u -= w_hat;
+            o.step(state.p, u, self.dt);
+        }
 
         let mut telemetry = Telemetry {
             u_p: u.into(),
@@ -238,6 +251,7 @@ impl DroneNode {
             neighbours_used: self.neighbour_errors.len() as u32,
             apf_capped: capped,
             led: self.reference.led(t),
+            w_hat: w_hat.into(),
             ..Telemetry::default()
         };
         let mut command = Command {

@@ -60,7 +60,6 @@ pub struct Limits {
     /// Maximum vertical speed, m/s (2.0), up and down.
     pub max_speed_z_mps: f64,
     /// Optional separate limit going up, m/s (None: max_speed_z_mps).
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_speed_z_up_mps: Option<f64>,
     /// Maximum acceleration |a|, m/s² (4.0).
     pub max_accel_mps2: f64,

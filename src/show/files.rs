@@ -96,9 +96,7 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> Result<Loaded, S
     if path.is_dir() {
         return Err(ShowError::Unsupported {
             path: shown,
-            message: "a run directory holds a flown show only once runs fly shows; give a \
-                      storyboard (.toml) or a Skybrush zipped CSV (.zip)"
-                .into(),
+            message: "a run directory is a flown show: read it with FlownShow::from_run".into(),
         });
     }
     match path.extension().and_then(|e| e.to_str()) {
@@ -171,6 +169,33 @@ pub fn check_show(
 ) -> Result<Report, ShowError> {
     validate_fps("--fps", fps)?;
     Ok(check::check(show, limits, fps, progress)?)
+}
+
+/// The safety check and the drift from the design of a flown show (a run directory).
+pub fn check_run(
+    dir: &Path,
+    limits: impl FnOnce(Limits) -> Limits,
+    fps: f64,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<(Report, crate::show::flown::DriftReport), ShowError> {
+    validate_fps("--fps", fps)?;
+    let flown = crate::show::flown::FlownShow::from_run(dir)?;
+    let lim = limits(flown.design.limits.clone());
+    let report = check::check(&flown, &lim, fps, progress)?;
+    Ok((report, flown.drift()))
+}
+
+/// The JSON of `check RUN_DIR`: the check report's keys plus `drift`.
+pub fn flown_json(report: &Report, drift: &crate::show::flown::DriftReport) -> String {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&report.to_json()).unwrap_or(serde_json::Value::Null);
+    if let serde_json::Value::Object(map) = &mut v {
+        map.insert(
+            "drift".into(),
+            serde_json::to_value(drift).unwrap_or(serde_json::Value::Null),
+        );
+    }
+    serde_json::to_string_pretty(&v).unwrap_or_default()
 }
 
 /// The design summary printed by `swarmshow design`.

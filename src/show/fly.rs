@@ -41,6 +41,8 @@ pub struct ShowFlight {
     pub timeline: Vec<Entry>,
     /// End of the designed show, s.
     pub duration_s: f64,
+    /// The limits the show was designed for (a flown show is checked against them).
+    pub limits: crate::show::check::Limits,
 }
 
 /// Magic of `show.bin`.
@@ -60,6 +62,7 @@ impl ShowFlight {
             colours: show.drones.iter().map(|d| d.colour.clone()).collect(),
             timeline: show.timeline.clone(),
             duration_s: show.duration_s,
+            limits: show.limits.clone(),
         }
     }
 

@@ -24,6 +24,7 @@ pub mod assign;
 pub mod check;
 pub mod design;
 pub mod files;
+pub mod flown;
 pub mod fly;
 pub mod shapes;
 pub mod skybrush;

@@ -1,0 +1,131 @@
+//! Contract of a flown show: in calm air with feedforward every drone of the small
+//! show stays within a drift bound and the flight passes the safety check; under a
+//! steady wind the translational observer cuts the hold drift of the paper's law
+//! (with feedforward); every drone reports the LED colour of its design; a drone that
+//! crashes mid-show goes dark from the tick it is lost while the others go on and keep
+//! the minimum distance. (The same flight in every layout: `tests/processes.rs`.)
+
+mod common;
+
+use std::path::Path;
+
+use common::{TempDir, repo};
+use swarmshow::config::Scenario;
+use swarmshow::faults::Fault;
+use swarmshow::run::run_in_process;
+use swarmshow::show::files::check_run;
+use swarmshow::show::flown::FlownShow;
+use swarmshow::show::fly::load_scenario;
+use swarmshow::transport::Layout;
+
+fn scenario(name: &str) -> Scenario {
+    load_scenario(&repo().join("config/shows").join(name))
+        .expect("show scenario")
+        .0
+}
+
+fn fly(s: &Scenario, dir: &Path) {
+    run_in_process(s, None, Layout::Sequential, dir, false).expect("flight completes");
+}
+
+/// Measured 0.007 m (release, seed 1); the bound leaves room for other seeds and
+/// platforms while staying far below any show tolerance.
+const CALM_DRIFT_BOUND_M: f64 = 0.05;
+
+#[test]
+fn calm_show_stays_within_the_drift_bound_and_passes_the_check() {
+    let tmp = TempDir::new("show-calm");
+    fly(&scenario("small_calm.toml"), &tmp.0);
+    let (report, drift) = check_run(&tmp.0, |l| l, 4.0, &mut |_, _| {}).expect("check");
+    for d in &drift.drones {
+        assert!(
+            d.all.max_m < CALM_DRIFT_BOUND_M,
+            "{} drifts {:.4} m at t = {:.2} s (bound {CALM_DRIFT_BOUND_M} m)",
+            d.drone,
+            d.all.max_m,
+            d.all.t_max_s
+        );
+        assert!(d.holds.frames > 0 && d.transitions.frames > 0);
+    }
+    assert!(report.passed(), "{report}");
+    assert!(drift.over_limit.is_empty());
+}
+
+#[test]
+fn translational_observer_cuts_the_hold_drift_under_steady_wind() {
+    let tmp = TempDir::new("show-wind");
+    let with = scenario("small_wind.toml");
+    let mut without = with.clone();
+    without.control.translational_observer_rad_s = None;
+    without.name = "small_wind_no_observer".into();
+    let (a, b) = (tmp.0.join("observer"), tmp.0.join("paper_law"));
+    fly(&with, &a);
+    fly(&without, &b);
+    let da = FlownShow::from_run(&a).expect("read").drift();
+    let db = FlownShow::from_run(&b).expect("read").drift();
+    // The paper's law holds an offset of about |w|/K1 = 0.67/2 ≈ 0.3 m per axis scale;
+    // the observer learns w within seconds and removes it.
+    assert!(
+        da.holds_rms_m < 0.25 * db.holds_rms_m,
+        "hold drift RMS: {:.4} m with the observer, {:.4} m with the paper's law + feedforward",
+        da.holds_rms_m,
+        db.holds_rms_m
+    );
+    assert!(
+        db.holds_rms_m > 0.05,
+        "the wind must matter: {:.4} m",
+        db.holds_rms_m
+    );
+}
+
+#[test]
+fn drones_report_their_designed_led_colour() {
+    let tmp = TempDir::new("show-led");
+    fly(&scenario("small_calm.toml"), &tmp.0);
+    let flown = FlownShow::from_run(&tmp.0).expect("read");
+    let mut lit = 0;
+    for (k, &t) in flown.times.iter().enumerate() {
+        for i in 0..flown.design.len() {
+            assert_eq!(
+                flown.leds[k][i],
+                flown.design.colour(i, t),
+                "drone {i} at t = {t}"
+            );
+            lit += usize::from(flown.leds[k][i] != [0, 0, 0]);
+        }
+    }
+    assert!(lit > 0);
+}
+
+#[test]
+fn a_drone_crashing_mid_show_goes_dark_and_the_others_keep_their_distance() {
+    let tmp = TempDir::new("show-crash");
+    let mut s = scenario("small_calm.toml");
+    // Drone 5 crashes during the ring's hold (t ≈ 30 s).
+    let tick = 15_000;
+    s.faults.push(Fault::Crash { drone: 5, tick });
+    s.validate().expect("valid");
+    fly(&s, &tmp.0);
+    let flown = FlownShow::from_run(&tmp.0).expect("read");
+    let dt = 0.002;
+    for (k, &t) in flown.times.iter().enumerate() {
+        if t >= tick as f64 * dt {
+            assert!(!flown.alive[k][5], "drone 5 alive at t = {t}");
+            assert_eq!(flown.leds[k][5], [0, 0, 0], "drone 5 lit at t = {t}");
+        }
+    }
+    let (report, _) = check_run(&tmp.0, |l| l, 4.0, &mut |_, _| {}).expect("check");
+    let lost = flown.design.names[5].clone();
+    for v in report
+        .violations
+        .iter()
+        .filter(|v| v.check == "min_distance")
+    {
+        assert!(
+            v.drones.contains(&lost),
+            "live drones {:?} came {:.3} m apart",
+            v.drones,
+            v.worst
+        );
+    }
+}
