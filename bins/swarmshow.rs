@@ -212,6 +212,21 @@ enum Command {
         #[command(flatten)]
         limits: LimitArgs,
     },
+    /// Write the flown show of a run directory (or, with --designed, the show it was
+    /// designed as) as a Skybrush zipped CSV with the LED colours.
+    Export {
+        /// Run directory of a show flight.
+        run_dir: PathBuf,
+        /// Zip to write; default RUN_DIR/flown.zip (designed.zip with --designed).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Samples per second.
+        #[arg(long, default_value_t = swarmshow::show::DEFAULT_FPS)]
+        fps: f64,
+        /// Export the designed show instead of the flight.
+        #[arg(long)]
+        designed: bool,
+    },
     /// Metrics of a finished run, from its log: a table, or JSON for scripts.
     Analyze {
         /// Run directory (holds scenario.toml, plan.bin, log.bin).
@@ -595,6 +610,22 @@ fn run(cli: Cli) -> Result<ExitCode> {
             fps,
             limits,
         } => return check(&show, json, fps, &limits),
+        Command::Export {
+            run_dir,
+            output,
+            fps,
+            designed,
+        } => {
+            let out = output.unwrap_or_else(|| {
+                run_dir.join(if designed {
+                    "designed.zip"
+                } else {
+                    "flown.zip"
+                })
+            });
+            let n = show_files::export_run(&run_dir, &out, fps, designed)?;
+            println!("{} ({n} drones at {fps} fps)", out.display());
+        }
         Command::Analyze { run_dir, json } => {
             let analysis = swarmshow::analysis::analyze(&run_dir)?;
             if json {

@@ -426,7 +426,29 @@ impl Flight {
             lost_drones: lost_ever,
             connectivity,
             events: self.events,
+            show: None,
         };
+        let mut summary = summary;
+        if self.show.is_some() {
+            // The flight as written to the log, checked and compared with the design.
+            let (report, drift) = crate::show::files::check_run(
+                &dir.dir,
+                |l| l,
+                crate::show::DEFAULT_FPS,
+                &mut |_, _| {},
+            )
+            .map_err(|e| RunError::Show(e.to_string()))?;
+            summary.show = Some(crate::analysis::summary::ShowSummary {
+                drift_rms_m: drift.rms_m,
+                drift_max_m: drift.max_m,
+                drift_max_drone: drift.max_drone,
+                drift_holds_rms_m: drift.holds_rms_m,
+                drift_transitions_rms_m: drift.transitions_rms_m,
+                min_distance_m: report.min_distance_m,
+                violations: report.violations.len(),
+                safety_passed: report.passed(),
+            });
+        }
         write_atomic(&dir.summary(), summary.to_json().as_bytes())?;
         Ok(summary)
     }

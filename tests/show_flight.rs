@@ -129,3 +129,36 @@ fn a_drone_crashing_mid_show_goes_dark_and_the_others_keep_their_distance() {
         );
     }
 }
+
+/// Export → import of a flown run gives the flown samples back (positions to the
+/// exporter's millimetre, colours exactly).
+#[test]
+fn exported_flight_reads_back_as_the_flown_samples() {
+    let tmp = TempDir::new("show-export");
+    let run = tmp.0.join("run");
+    fly(&scenario("small_wind.toml"), &run);
+    let zip = tmp.0.join("flown.zip");
+    let n = swarmshow::show::files::export_run(&run, &zip, 4.0, false).expect("export");
+    assert_eq!(n, 16);
+    let read = swarmshow::show::skybrush::read_zip(&zip).expect("read back");
+    let flown = FlownShow::from_run(&run).expect("read run").to_samples(4.0);
+    assert_eq!(read.len(), flown.len());
+    for (r, f) in read.iter().zip(&flown) {
+        assert_eq!(r.name, f.name);
+        assert_eq!(r.times_ms, f.times_ms);
+        assert_eq!(r.colours, f.colours, "{}", r.name);
+        for (a, b) in r.positions.iter().zip(&f.positions) {
+            for k in 0..3 {
+                assert!(
+                    (a[k] - b[k]).abs() <= 0.0005 + 1e-12,
+                    "{}: {a:?} vs {b:?}",
+                    r.name
+                );
+            }
+        }
+    }
+    // The designed export is the design, not the flight.
+    let designed = tmp.0.join("designed.zip");
+    swarmshow::show::files::export_run(&run, &designed, 4.0, true).expect("export");
+    assert!(std::fs::read(&designed).expect("zip") != std::fs::read(&zip).expect("zip"));
+}

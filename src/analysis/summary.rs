@@ -59,6 +59,30 @@ pub struct Summary {
     pub connectivity: Vec<Connectivity>,
     /// Every event of the run, in tick order.
     pub events: Vec<Event>,
+    /// How the flight of a show strayed from its design (show scenarios only).
+    #[serde(default)]
+    pub show: Option<ShowSummary>,
+}
+
+/// The flown show against its design: drift and the safety check of the flight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShowSummary {
+    /// RMS of |P_i − P_i^d| over every live drone and recorded frame, m.
+    pub drift_rms_m: f64,
+    /// Largest |P_i − P_i^d|, m.
+    pub drift_max_m: f64,
+    /// The drone of the largest drift.
+    pub drift_max_drone: Option<String>,
+    /// RMS drift in the holds, m.
+    pub drift_holds_rms_m: f64,
+    /// RMS drift in the transitions, m.
+    pub drift_transitions_rms_m: f64,
+    /// Closest two flown drones above the minimum navigation altitude, m (at 4 fps).
+    pub min_distance_m: Option<f64>,
+    /// Violations the safety check found in the flight.
+    pub violations: usize,
+    /// Whether the flight passes the safety check.
+    pub safety_passed: bool,
 }
 
 /// serde_json writes a non-finite float as null; read it back as +∞.
@@ -160,6 +184,25 @@ impl fmt::Display for Summary {
                 f,
                 "graph             λ_min(L+B) {:.4} -> {:.4}, cut off from pinning: {:?}",
                 first.lambda_min, last.lambda_min, last.unpinned
+            )?;
+        }
+        if let Some(sh) = &self.show {
+            writeln!(
+                f,
+                "show drift        RMS {:.3} m (holds {:.3}, transitions {:.3}), max {:.3} m ({})",
+                sh.drift_rms_m,
+                sh.drift_holds_rms_m,
+                sh.drift_transitions_rms_m,
+                sh.drift_max_m,
+                sh.drift_max_drone.as_deref().unwrap_or("-")
+            )?;
+            writeln!(
+                f,
+                "show check        {}, {} violations, closest {}",
+                if sh.safety_passed { "passed" } else { "FAILED" },
+                sh.violations,
+                sh.min_distance_m
+                    .map_or("-".to_string(), |d| format!("{d:.3} m"))
             )?;
         }
         write!(f, "events            {}", self.events.len())

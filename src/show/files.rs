@@ -185,6 +185,31 @@ pub fn check_run(
     Ok((report, flown.drift()))
 }
 
+/// Write the flown (or, with `designed`, the designed) show of a run directory as a
+/// Skybrush zipped CSV sampled at `fps`, with the LED colours.
+pub fn export_run(dir: &Path, out: &Path, fps: f64, designed: bool) -> Result<usize, ShowError> {
+    validate_fps("--fps", fps)?;
+    let flown = crate::show::flown::FlownShow::from_run(dir)?;
+    let samples = if designed {
+        flown.designed_samples(fps)
+    } else {
+        flown.to_samples(fps)
+    };
+    if let Some(parent) = out.parent()
+        && !parent.as_os_str().is_empty()
+    {
+        std::fs::create_dir_all(parent).map_err(|e| ShowError::Write {
+            path: parent.display().to_string(),
+            reason: e.to_string(),
+        })?;
+    }
+    skybrush::write_zip(out, &samples).map_err(|e| ShowError::Write {
+        path: out.display().to_string(),
+        reason: e.to_string(),
+    })?;
+    Ok(samples.len())
+}
+
 /// The JSON of `check RUN_DIR`: the check report's keys plus `drift`.
 pub fn flown_json(report: &Report, drift: &crate::show::flown::DriftReport) -> String {
     let mut v: serde_json::Value =

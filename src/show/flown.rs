@@ -262,6 +262,68 @@ impl FlownShow {
     }
 }
 
+/// Sample times every 1/fps s from 0 to `end_s` (whole ms), plus the end.
+pub fn sample_times_ms(end_s: f64, fps: f64) -> Vec<u64> {
+    let end_ms = (end_s * 1000.0).round() as u64;
+    let mut times: Vec<u64> = (0u64..)
+        .map(|k| (k as f64 * 1000.0 / fps).round() as u64)
+        .take_while(|&ms| ms <= end_ms)
+        .collect();
+    if times.last() != Some(&end_ms) {
+        times.push(end_ms);
+    }
+    times
+}
+
+impl FlownShow {
+    /// The flight as Skybrush samples at `fps`: each drone's recorded position and
+    /// LED colour at the last recorded frame at or before each sample time.
+    pub fn to_samples(&self, fps: f64) -> Vec<crate::show::skybrush::SampledDrone> {
+        let times = sample_times_ms(self.duration_s(), fps);
+        let frames: Vec<usize> = times
+            .iter()
+            .map(|&ms| self.frame_at(ms as f64 / 1000.0))
+            .collect();
+        (0..self.design.len())
+            .map(|i| crate::show::skybrush::SampledDrone {
+                name: self.design.names[i].clone(),
+                times_ms: times.clone(),
+                positions: frames
+                    .iter()
+                    .map(|&k| {
+                        let p = self.positions[k][i];
+                        [p.x, p.y, p.z]
+                    })
+                    .collect(),
+                colours: frames.iter().map(|&k| self.leds[k][i]).collect(),
+            })
+            .collect()
+    }
+
+    /// The designed show the run flew, as Skybrush samples at `fps`.
+    pub fn designed_samples(&self, fps: f64) -> Vec<crate::show::skybrush::SampledDrone> {
+        let d = &self.design;
+        let times = sample_times_ms(d.duration_s, fps);
+        (0..d.len())
+            .map(|i| crate::show::skybrush::SampledDrone {
+                name: d.names[i].clone(),
+                times_ms: times.clone(),
+                positions: times
+                    .iter()
+                    .map(|&ms| {
+                        let p = d.tracks[i].eval(ms as f64 / 1000.0).p;
+                        [p.x, p.y, p.z]
+                    })
+                    .collect(),
+                colours: times
+                    .iter()
+                    .map(|&ms| d.colour(i, ms as f64 / 1000.0))
+                    .collect(),
+            })
+            .collect()
+    }
+}
+
 impl ShowFrames for FlownShow {
     fn drones(&self) -> usize {
         self.design.len()
