@@ -347,6 +347,13 @@ fn fly(
         .filter(|f| matches!(f, Fault::Crash { .. } | Fault::Freeze { .. }))
         .filter_map(|f| f.drone().map(|d| d as u32))
         .collect();
+    if scenario.show.is_some() && drones.is_some() {
+        return Err(swarmshow::config::Invalid::new(
+            "--drones",
+            "a show scenario's drones come from its show; leave --drones out",
+        )
+        .into());
+    }
     let mut opts = LaunchOptions::new(scenario);
     opts.drones = drones;
     opts.layout = layout;

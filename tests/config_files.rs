@@ -45,6 +45,12 @@ fn every_config_file_loads_and_validates() {
             if let Err(e) = swarmshow::show::storyboard::Storyboard::load(f) {
                 panic!("{e}");
             }
+        } else if value.get("show").is_some() {
+            // A show scenario: its drones and graph come from the show it names.
+            match swarmshow::show::fly::load_scenario(f) {
+                Ok((s, show)) => assert_eq!(Some(s.n()), show.map(|s| s.len())),
+                Err(e) => panic!("{e}"),
+            }
         } else if let Err(e) = Scenario::load(f) {
             panic!("{e}");
         }

@@ -251,6 +251,7 @@ pub fn compile(
             StepConfig::Formation(f) => {
                 let points = formation_points(board, &at, f, n, files)?;
                 check_spacing(&at, &f.name, &points.positions, lim)?;
+                check_clear_of_obstacles(&at, &f.name, &points.positions, &board.obstacles, lim)?;
                 if let Some(air) = &board.airspace {
                     check_airspace(&at, &f.name, &points.positions, air)?;
                 }
@@ -268,6 +269,7 @@ pub fn compile(
                 let targets: Vec<Vec3> = a.target_of.iter().map(|&j| points.positions[j]).collect();
                 let plan = transition::plan(&current, &targets, t, lim, fixed)
                     .map_err(|error| transition_error(&at, &f.name, error))?;
+                check_paths_clear(&at, &f.name, &current, &targets, &board.obstacles, lim)?;
                 transition::append(&plan, &targets, &mut tracks);
                 let fade = f.transition.fade_s.unwrap_or(plan.duration_s);
                 for (i, c) in colours.iter_mut().enumerate() {
@@ -348,6 +350,14 @@ pub fn compile(
     let targets: Vec<Vec3> = a.target_of.iter().map(|&j| above[j]).collect();
     let plan = transition::plan(&current, &targets, t, lim, None)
         .map_err(|error| transition_error("landing", "landing", error))?;
+    check_paths_clear(
+        "landing",
+        "landing",
+        &current,
+        &targets,
+        &board.obstacles,
+        lim,
+    )?;
     transition::append(&plan, &targets, &mut tracks);
     if let Some(c) = board.landing.colour {
         for ct in &mut colours {
@@ -662,6 +672,78 @@ fn check_spacing(
                 lim.min_distance_m
             ),
         });
+    }
+    Ok(())
+}
+
+/// How close a formation point or a transition path may come to an obstacle's
+/// surface: half the minimum distance between drones.
+fn obstacle_margin(lim: &crate::show::check::Limits) -> f64 {
+    0.5 * lim.min_distance_m
+}
+
+/// Refuse a formation point within the obstacle margin of an obstacle (or inside one).
+fn check_clear_of_obstacles(
+    at: &str,
+    name: &str,
+    points: &[Vec3],
+    obstacles: &[crate::config::Cylinder],
+    lim: &crate::show::check::Limits,
+) -> Result<(), DesignError> {
+    let margin = obstacle_margin(lim);
+    for (i, p) in points.iter().enumerate() {
+        for (k, o) in obstacles.iter().enumerate() {
+            let d = o.signed_distance(*p);
+            if d < margin {
+                return Err(DesignError::Formation {
+                    field: at.to_string(),
+                    message: format!(
+                        "formation \"{name}\": point {i} at ({:.2}, {:.2}, {:.2}) is {d:.2} m \
+                         from obstacles[{k}] (at least min_distance_m / 2 = {margin} m)",
+                        p.x, p.y, p.z
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Refuse a transition whose straight path brings a drone within the obstacle margin
+/// of an obstacle (transitions fly straight lines; travels plan around obstacles).
+fn check_paths_clear(
+    at: &str,
+    name: &str,
+    from: &[Vec3],
+    to: &[Vec3],
+    obstacles: &[crate::config::Cylinder],
+    lim: &crate::show::check::Limits,
+) -> Result<(), DesignError> {
+    let margin = obstacle_margin(lim);
+    for (i, (a, b)) in from.iter().zip(to).enumerate() {
+        // Samples at most margin / 4 apart along the path.
+        let steps = ((b - a).norm() / (0.25 * margin)).ceil().max(1.0) as usize;
+        for (k, o) in obstacles.iter().enumerate() {
+            for s in 0..=steps {
+                let p = a + (b - a) * (s as f64 / steps as f64);
+                let d = o.signed_distance(p);
+                if d < margin {
+                    return Err(DesignError::Formation {
+                        field: at.to_string(),
+                        message: format!(
+                            "the straight path of {} into \"{name}\" passes {d:.2} m from \
+                             obstacles[{k}] at ({:.2}, {:.2}, {:.2}) (at least \
+                             min_distance_m / 2 = {margin} m); move the formations apart or \
+                             go around it with a travel",
+                            drone_name(i),
+                            p.x,
+                            p.y,
+                            p.z
+                        ),
+                    });
+                }
+            }
+        }
     }
     Ok(())
 }
