@@ -143,17 +143,23 @@ pub fn validate_fps(option: &str, fps: f64) -> Result<(), ShowError> {
     }
 }
 
+/// Create the directory an output file goes into.
+fn ensure_parent(path: &Path) -> Result<(), ShowError> {
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => {
+            std::fs::create_dir_all(dir).map_err(|e| ShowError::Write {
+                path: dir.display().to_string(),
+                reason: e.to_string(),
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Write a show as a Skybrush zipped CSV sampled at `fps`.
 pub fn write_skybrush(show: &Show, path: &Path, fps: f64) -> Result<(), ShowError> {
     validate_fps("--fps", fps)?;
-    if let Some(dir) = path.parent()
-        && !dir.as_os_str().is_empty()
-    {
-        std::fs::create_dir_all(dir).map_err(|e| ShowError::Write {
-            path: dir.display().to_string(),
-            reason: e.to_string(),
-        })?;
-    }
+    ensure_parent(path)?;
     skybrush::write_zip(path, &show.to_samples(fps)).map_err(|e| ShowError::Write {
         path: path.display().to_string(),
         reason: e.to_string(),
@@ -195,14 +201,7 @@ pub fn export_run(dir: &Path, out: &Path, fps: f64, designed: bool) -> Result<us
     } else {
         flown.to_samples(fps)
     };
-    if let Some(parent) = out.parent()
-        && !parent.as_os_str().is_empty()
-    {
-        std::fs::create_dir_all(parent).map_err(|e| ShowError::Write {
-            path: parent.display().to_string(),
-            reason: e.to_string(),
-        })?;
-    }
+    ensure_parent(out)?;
     skybrush::write_zip(out, &samples).map_err(|e| ShowError::Write {
         path: out.display().to_string(),
         reason: e.to_string(),
@@ -212,12 +211,17 @@ pub fn export_run(dir: &Path, out: &Path, fps: f64, designed: bool) -> Result<us
 
 /// The JSON of `check RUN_DIR`: the check report's keys plus `drift`.
 pub fn flown_json(report: &Report, drift: &crate::show::flown::DriftReport) -> String {
+    report_json_with(report, "drift", drift)
+}
+
+/// The check report's JSON with one more top-level key.
+fn report_json_with(report: &Report, key: &str, extra: &impl serde::Serialize) -> String {
     let mut v: serde_json::Value =
         serde_json::from_str(&report.to_json()).unwrap_or(serde_json::Value::Null);
     if let serde_json::Value::Object(map) = &mut v {
         map.insert(
-            "drift".into(),
-            serde_json::to_value(drift).unwrap_or(serde_json::Value::Null),
+            key.into(),
+            serde_json::to_value(extra).unwrap_or(serde_json::Value::Null),
         );
     }
     serde_json::to_string_pretty(&v).unwrap_or_default()
@@ -264,15 +268,7 @@ pub fn design_summary(show: &Show, entries: &[EntryReport]) -> String {
 
 /// The JSON written by `design --json`: the check report's keys plus the timeline.
 pub fn design_json(report: &Report, entries: &[EntryReport]) -> String {
-    let mut v: serde_json::Value =
-        serde_json::from_str(&report.to_json()).unwrap_or(serde_json::Value::Null);
-    if let serde_json::Value::Object(map) = &mut v {
-        map.insert(
-            "timeline".into(),
-            serde_json::to_value(entries).unwrap_or(serde_json::Value::Null),
-        );
-    }
-    serde_json::to_string_pretty(&v).unwrap_or_default()
+    report_json_with(report, "timeline", &entries)
 }
 
 /// Default output of `swarmshow design`: `runs/<show name>/show.zip`.

@@ -262,24 +262,11 @@ impl FlownShow {
     }
 }
 
-/// Sample times every 1/fps s from 0 to `end_s` (whole ms), plus the end.
-pub fn sample_times_ms(end_s: f64, fps: f64) -> Vec<u64> {
-    let end_ms = (end_s * 1000.0).round() as u64;
-    let mut times: Vec<u64> = (0u64..)
-        .map(|k| (k as f64 * 1000.0 / fps).round() as u64)
-        .take_while(|&ms| ms <= end_ms)
-        .collect();
-    if times.last() != Some(&end_ms) {
-        times.push(end_ms);
-    }
-    times
-}
-
 impl FlownShow {
     /// The flight as Skybrush samples at `fps`: each drone's recorded position and
     /// LED colour at the last recorded frame at or before each sample time.
     pub fn to_samples(&self, fps: f64) -> Vec<crate::show::skybrush::SampledDrone> {
-        let times = sample_times_ms(self.duration_s(), fps);
+        let times = crate::show::sample_times_ms(self.duration_s(), fps);
         let frames: Vec<usize> = times
             .iter()
             .map(|&ms| self.frame_at(ms as f64 / 1000.0))
@@ -303,7 +290,7 @@ impl FlownShow {
     /// The designed show the run flew, as Skybrush samples at `fps`.
     pub fn designed_samples(&self, fps: f64) -> Vec<crate::show::skybrush::SampledDrone> {
         let d = &self.design;
-        let times = sample_times_ms(d.duration_s, fps);
+        let times = crate::show::sample_times_ms(d.duration_s, fps);
         (0..d.len())
             .map(|i| crate::show::skybrush::SampledDrone {
                 name: d.names[i].clone(),

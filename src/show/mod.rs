@@ -102,6 +102,20 @@ pub struct Show {
 /// Default sample rate of a Skybrush export, frames per second.
 pub const DEFAULT_FPS: f64 = 4.0;
 
+/// Sample times of an export, whole ms: every 1/fps s from 0 to `end_s`, plus the end
+/// when it is not on the grid.
+pub fn sample_times_ms(end_s: f64, fps: f64) -> Vec<u64> {
+    let end_ms = (end_s * 1000.0).round() as u64;
+    let mut times: Vec<u64> = (0u64..)
+        .map(|k| (k as f64 * 1000.0 / fps).round() as u64)
+        .take_while(|&ms| ms <= end_ms)
+        .collect();
+    if times.last() != Some(&end_ms) {
+        times.push(end_ms);
+    }
+    times
+}
+
 impl Show {
     /// A show from Skybrush samples: each drone's path is the C¹ Hermite curve through
     /// its samples, its colour fades linearly between them. Runs of identical samples
@@ -154,14 +168,7 @@ impl Show {
     /// Sample every drone at `fps` (times rounded to whole milliseconds) from 0 to the
     /// end, plus the last instant when it is not on the grid: what a Skybrush export holds.
     pub fn to_samples(&self, fps: f64) -> Vec<SampledDrone> {
-        let end_ms = (self.duration_s * 1000.0).round() as u64;
-        let mut times: Vec<u64> = (0u64..)
-            .map(|k| (k as f64 * 1000.0 / fps).round() as u64)
-            .take_while(|&ms| ms <= end_ms)
-            .collect();
-        if times.last() != Some(&end_ms) {
-            times.push(end_ms);
-        }
+        let times = sample_times_ms(self.duration_s, fps);
         self.drones
             .iter()
             .map(|d| SampledDrone {
