@@ -151,6 +151,10 @@ pub struct ShowConfig {
     /// Flight time after the designed show ends, s (3.0).
     #[serde(default = "default_hold_after")]
     pub hold_after_s: f64,
+    /// Spare drones: they take off with the show, hold dark beside the home grid, and
+    /// the nearest one takes the slot of a drone that is lost (0).
+    #[serde(default)]
+    pub spares: usize,
 }
 
 fn default_k_nearest() -> usize {

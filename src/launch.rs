@@ -399,7 +399,7 @@ pub fn run_drone_process(opts: &DroneProcessOptions) -> Result<DroneExit> {
     let show = dir.show_of(&scenario)?;
     let mut node = crate::run::with_show(
         DroneNode::new(&scenario, Arc::new(plan), opts.drone),
-        show.as_deref(),
+        show.as_ref(),
         opts.drone,
     );
     let mut link = IoxDroneLink::create(

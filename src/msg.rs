@@ -67,8 +67,9 @@ pub struct SensorFrame {
     pub n_drones: u32,
     /// Number of valid entries in `obstacles`.
     pub n_obstacles: u32,
-    /// Padding, always zero.
-    pub _pad: u32,
+    /// 0, or j + 1 when this drone is a show's spare that flies the slot of lost drone
+    /// j from the first frame carrying it on (`crate::show::fly`).
+    pub takeover: u32,
     /// The drone's own measured state.
     pub state: StateVector,
     /// Drones within R_d, nearest first.
@@ -92,7 +93,7 @@ impl SensorFrame {
             neighbour_alive: 0,
             n_drones: 0,
             n_obstacles: 0,
-            _pad: 0,
+            takeover: 0,
             state: [0.0; 12],
             drones: [PerceivedDrone::default(); MAX_PERCEIVED_DRONES],
             obstacles: [PerceivedObstacle::default(); MAX_PERCEIVED_OBSTACLES],

@@ -18,7 +18,7 @@ use crate::log::{Event, EventKind, LogError, LogFrame, LogHeader, Record, Record
 use crate::msg::{Command, SensorFrame};
 use crate::node::{DroneNode, Plant};
 use crate::planning::{Plan, PlanError};
-use crate::show::fly::ShowFlight;
+use crate::show::fly::{ShowFlight, Takeover};
 use crate::transport::local::ThreadedSwarm;
 use crate::transport::sequential::SequentialLink;
 use crate::transport::{Layout, PlantLink, TransportError};
@@ -276,6 +276,44 @@ impl Flight {
         Ok(())
     }
 
+    /// A show drone lost at tick `k`: the nearest live, free spare takes its slot from
+    /// the frames of tick k + 1 on (recorded as an event).
+    fn assign_spare(
+        &mut self,
+        lost: usize,
+        k: u64,
+        takeovers: &mut [Option<(usize, Takeover)>],
+    ) -> Result<(), RunError> {
+        let Some(show) = self.show.clone() else {
+            return Ok(());
+        };
+        if show.is_spare(lost) || show.first_spare == show.len() {
+            return Ok(());
+        }
+        let t = (k + 1) as f64 * self.plant.dt();
+        let positions: Vec<Vec3> = self.plant.bodies().iter().map(|b| b.p).collect();
+        let alive = self.plant.alive().to_vec();
+        let spare = crate::show::fly::nearest_spare(&show, lost, t, &positions, |s| {
+            alive[s] && takeovers[s].is_none()
+        });
+        if let Some(s) = spare {
+            let tk = Takeover::new(&show, s, lost, t);
+            let detail = format!(
+                "{} takes the slot of {} from t = {t:.3} s, in it at t = {:.3} s",
+                show.names[s], show.names[lost], tk.arrive_s
+            );
+            takeovers[s] = Some((lost, tk));
+            self.event(Event {
+                tick: k,
+                kind: EventKind::SpareTakeover,
+                drone: Some(s as u32),
+                other: Some(lost as u32),
+                detail,
+            })?;
+        }
+        Ok(())
+    }
+
     /// Fly every tick over `link`, then write the log's end and `summary.json`.
     pub fn fly(
         mut self,
@@ -292,6 +330,7 @@ impl Flight {
         let mut positions = vec![Vec3::zeros(); n];
         let mut desired = vec![Vec3::zeros(); n];
         let mut lost_ever = Vec::new();
+        let mut takeovers: Vec<Option<(usize, Takeover)>> = vec![None; n];
         let graph = self.scenario.graph();
         let mut connectivity = vec![self.connectivity_point(&graph, 0)];
         let mut fault_starts: Vec<(u64, usize)> = self
@@ -321,6 +360,11 @@ impl Flight {
                     .filter(|&i| self.plant.alive()[i])
                     .map(|i| self.plant.frame(i)),
             );
+            for f in &mut frames {
+                if let Some((slot, _)) = &takeovers[f.drone as usize] {
+                    f.takeover = *slot as u32 + 1;
+                }
+            }
             link.send_frames(&frames)?;
             let lost = link.collect(k, self.plant.alive(), &mut commands)?;
             for i in lost {
@@ -333,6 +377,7 @@ impl Flight {
                     other: None,
                     detail: format!("drone {i} did not answer tick {k}"),
                 })?;
+                self.assign_spare(i, k, &mut takeovers)?;
             }
             if connectivity
                 .last()
@@ -366,9 +411,10 @@ impl Flight {
             for (i, b) in self.plant.bodies().iter().enumerate() {
                 states[i] = b.to_array();
                 positions[i] = b.p;
-                desired[i] = match &self.show {
-                    Some(show) => show.tracks[i].eval(t).p,
-                    None => leader - self.offsets[i],
+                desired[i] = match (&self.show, &takeovers[i]) {
+                    (_, Some((_, tk))) => tk.at(t).p,
+                    (Some(show), None) => show.tracks[i].eval(t).p,
+                    (None, None) => leader - self.offsets[i],
                 };
             }
             self.hash.tick(k, self.plant.alive(), &states, &commands);
@@ -463,12 +509,19 @@ fn live_count(alive: &[bool]) -> u32 {
 }
 
 /// Drone `i` of a show tracks its own designed trajectory and colour.
-pub fn with_show(node: DroneNode, show: Option<&ShowFlight>, i: usize) -> DroneNode {
+pub fn with_show(node: DroneNode, show: Option<&Arc<ShowFlight>>, i: usize) -> DroneNode {
     match show {
-        Some(s) => node.with_reference(crate::node::drone::Reference::Show {
-            track: Arc::new(s.tracks[i].clone()),
-            colour: Arc::new(s.colours[i].clone()),
-        }),
+        Some(s) => {
+            let node = node.with_reference(crate::node::drone::Reference::Show {
+                track: Arc::new(s.tracks[i].clone()),
+                colour: Arc::new(s.colours[i].clone()),
+            });
+            if s.is_spare(i) {
+                node.as_spare(s.clone())
+            } else {
+                node
+            }
+        }
         None => node,
     }
 }
@@ -514,13 +567,7 @@ pub fn fly_in_process(
     let plan = Arc::new(plan);
     let show = dir.show_of(scenario)?;
     let nodes: Vec<DroneNode> = (0..scenario.n())
-        .map(|i| {
-            with_show(
-                DroneNode::new(scenario, plan.clone(), i),
-                show.as_deref(),
-                i,
-            )
-        })
+        .map(|i| with_show(DroneNode::new(scenario, plan.clone(), i), show.as_ref(), i))
         .collect();
     let flight = Flight::new(scenario, plan, layout, dir)?;
     match layout {

@@ -695,3 +695,12 @@ fn small_show_flies_the_same_in_every_layout() {
     assert!(show.is_some_and(|s| s.len() == 16));
     all_layouts_agree(scenario, "show");
 }
+
+/// A spare's takeover of a crashed drone's slot is the same in every layout.
+#[test]
+fn a_spare_takeover_flies_the_same_in_every_layout() {
+    let (scenario, _) =
+        swarmshow::show::fly::load_scenario(&repo().join("config/shows/small_spare.toml"))
+            .expect("show scenario");
+    all_layouts_agree(scenario, "spare");
+}

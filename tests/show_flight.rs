@@ -162,3 +162,46 @@ fn exported_flight_reads_back_as_the_flown_samples() {
     swarmshow::show::files::export_run(&run, &designed, 4.0, true).expect("export");
     assert!(std::fs::read(&designed).expect("zip") != std::fs::read(&zip).expect("zip"));
 }
+
+/// With spares, the nearest takes a crashed drone's slot: recorded as an event, in the
+/// slot at the time the takeover states (the shortest move within the limits), within
+/// the calm drift bound of the slot 3 s later and to the end, with the slot's colour.
+#[test]
+fn a_spare_takes_the_slot_of_a_crashed_drone() {
+    let tmp = TempDir::new("show-spare");
+    let s = scenario("small_spare.toml");
+    assert_eq!(s.n(), 18, "16 show drones + 2 spares");
+    fly(&s, &tmp.0);
+    let flown = FlownShow::from_run(&tmp.0).expect("read");
+    let (spare, tk) = flown
+        .takeovers
+        .iter()
+        .enumerate()
+        .find_map(|(i, t)| t.as_ref().map(|t| (i, t.clone())))
+        .expect("a spare took the slot");
+    assert!(flown.design.is_spare(spare));
+    let loss_t = 15_000.0 * 0.002;
+    assert!(tk.lead.t0() > loss_t && tk.lead.t0() < loss_t + 0.01);
+    // The slot is taken within the shortest move the limits allow (quantised to 0.25 s).
+    assert!(
+        tk.arrive_s - tk.lead.t0() < 12.0,
+        "{} s",
+        tk.arrive_s - tk.lead.t0()
+    );
+    let mut checked = 0;
+    for (k, &t) in flown.times.iter().enumerate() {
+        if t >= tk.arrive_s + 3.0 && t <= flown.design.duration_s {
+            let d = (flown.positions[k][spare] - tk.at(t).p).norm();
+            assert!(
+                d < CALM_DRIFT_BOUND_M,
+                "spare {d:.3} m off the slot at t = {t}"
+            );
+            assert_eq!(flown.leds[k][spare], tk.led(t), "spare LED at t = {t}");
+            checked += 1;
+        }
+        if t < tk.arrive_s {
+            assert_eq!(flown.leds[k][spare], [0, 0, 0], "spare lit before arriving");
+        }
+    }
+    assert!(checked > 100, "{checked} frames in the slot");
+}

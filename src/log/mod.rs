@@ -68,6 +68,8 @@ pub enum EventKind {
     PerceptionTruncated,
     /// The live communication graph changed (a drone was lost).
     GraphChange,
+    /// A show's spare (`drone`) took the slot of a lost drone (`other`).
+    SpareTakeover,
 }
 
 /// One event of a run.

@@ -23,6 +23,7 @@ use crate::faults::{DroneFault, FaultSchedule};
 use crate::msg::{Command, SensorFrame, Share, Telemetry};
 use crate::node::board::{Selected, ShareBoard};
 use crate::planning::Plan;
+use crate::show::fly::{ShowFlight, Takeover};
 use crate::show::track::{ColourTrack, Track};
 
 /// Where a drone must be: its desired trajectory P_i^d(t).
@@ -42,6 +43,8 @@ pub enum Reference {
         /// c_i(t).
         colour: Arc<ColourTrack>,
     },
+    /// A show's spare flying the slot of a lost drone.
+    Takeover(Arc<Takeover>),
 }
 
 impl Reference {
@@ -56,6 +59,10 @@ impl Reference {
                 let k = track.eval(t);
                 (k.p, k.v, k.a)
             }
+            Reference::Takeover(tk) => {
+                let k = tk.at(t);
+                (k.p, k.v, k.a)
+            }
         }
     }
 
@@ -67,6 +74,10 @@ impl Reference {
                 let c = colour.at(t);
                 [c[0], c[1], c[2], 0]
             }
+            Reference::Takeover(tk) => {
+                let c = tk.led(t);
+                [c[0], c[1], c[2], 0]
+            }
         }
     }
 }
@@ -76,6 +87,8 @@ impl Reference {
 pub struct DroneNode {
     id: usize,
     reference: Reference,
+    /// For a show's spare: the show, whose lost drone's slot it may take.
+    spare_of: Option<Arc<ShowFlight>>,
     pinning: f64,
     weights: Vec<f64>,
     board: ShareBoard,
@@ -122,6 +135,7 @@ impl DroneNode {
                 plan,
                 offset: v3(scenario.drones[id].offset),
             },
+            spare_of: None,
             pinning: graph.pinning(id),
             weights: neighbours.iter().map(|&(_, w)| w).collect(),
             board: ShareBoard::new(
@@ -165,6 +179,13 @@ impl DroneNode {
         self
     }
 
+    /// Make this drone a spare of `show`: a frame whose `takeover` names a lost drone
+    /// switches it to that drone's slot.
+    pub fn as_spare(mut self, show: Arc<ShowFlight>) -> Self {
+        self.spare_of = Some(show);
+        self
+    }
+
     /// This drone's id.
     pub fn id(&self) -> usize {
         self.id
@@ -198,6 +219,15 @@ impl DroneNode {
         let k = frame.tick;
         let t = k as f64 * self.dt;
         let state = BodyState::from_array(&frame.state);
+        if frame.takeover > 0
+            && let Some(show) = self.spare_of.take()
+        {
+            let slot = (frame.takeover - 1) as usize;
+            if slot < show.len() {
+                self.reference =
+                    Reference::Takeover(Arc::new(Takeover::new(&show, self.id, slot, t)));
+            }
+        }
         let (p_d, v_d, a_d) = self.reference.at(t);
         let p_err = state.p - p_d;
         let v_err = state.v - v_d;

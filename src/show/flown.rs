@@ -36,6 +36,8 @@ pub struct FlownShow {
     pub alive: Vec<Vec<bool>>,
     /// LED colour per frame and drone as the drone reported it (dark when lost).
     pub leds: Vec<Vec<[u8; 3]>>,
+    /// Spares that took a lost drone's slot, with their new design.
+    pub takeovers: Vec<Option<crate::show::fly::Takeover>>,
 }
 
 /// Drift statistics of one drone over one kind of stretch.
@@ -146,7 +148,23 @@ impl FlownShow {
             )));
         }
         let dt = log.header.dt;
+        let mut takeovers = vec![None; n];
+        for e in &log.events {
+            if e.kind == crate::log::EventKind::SpareTakeover
+                && let (Some(s), Some(lost)) = (e.drone, e.other)
+                && (s as usize) < n
+                && (lost as usize) < n
+            {
+                takeovers[s as usize] = Some(crate::show::fly::Takeover::new(
+                    &design,
+                    s as usize,
+                    lost as usize,
+                    (e.tick + 1) as f64 * dt,
+                ));
+            }
+        }
         let mut out = Self {
+            takeovers,
             design,
             times: Vec::with_capacity(log.frames.len()),
             positions: Vec::with_capacity(log.frames.len()),
@@ -192,6 +210,22 @@ impl FlownShow {
         Ok(out)
     }
 
+    /// Where drone i was designed to be at `t` (a spare that took a slot: its new design).
+    pub fn designed(&self, i: usize, t: f64) -> Vec3 {
+        match &self.takeovers[i] {
+            Some(tk) if t >= tk.lead.t0() => tk.at(t).p,
+            _ => self.design.tracks[i].eval(t).p,
+        }
+    }
+
+    /// Drone i's designed LED colour at `t`.
+    pub fn designed_colour(&self, i: usize, t: f64) -> [u8; 3] {
+        match &self.takeovers[i] {
+            Some(tk) if t >= tk.lead.t0() => tk.led(t),
+            _ => self.design.colour(i, t),
+        }
+    }
+
     /// Index of the last recorded frame at or before `t`.
     fn frame_at(&self, t: f64) -> usize {
         self.times.partition_point(|&x| x <= t).saturating_sub(1)
@@ -215,7 +249,7 @@ impl FlownShow {
                 if !self.alive[k][i] {
                     continue;
                 }
-                let d = (self.positions[k][i] - self.design.tracks[i].eval(t).p).norm();
+                let d = (self.positions[k][i] - self.designed(i, t)).norm();
                 all[i].add(d, t);
                 if hold {
                     holds[i].add(d, t);

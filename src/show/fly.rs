@@ -23,7 +23,10 @@ use serde::{Deserialize, Serialize};
 use crate::Vec3;
 use crate::config::{ConfigError, Scenario};
 use crate::show::files::{ShowError, load as load_show};
-use crate::show::track::{ColourTrack, Rgb, Track};
+use std::sync::Arc;
+
+use crate::show::check::Kinematics;
+use crate::show::track::{ColourTrack, Rgb, Segment, Track};
 use crate::show::{Entry, EntryKind, Show};
 
 /// The designed show as the drones of a run carry it.
@@ -43,6 +46,10 @@ pub struct ShowFlight {
     pub duration_s: f64,
     /// The limits the show was designed for (a flown show is checked against them).
     pub limits: crate::show::check::Limits,
+    /// Index of the first spare: drones `first_spare..` are spares.
+    pub first_spare: usize,
+    /// Home positions of every drone, spares included, m.
+    pub homes: Vec<Vec3>,
 }
 
 /// Magic of `show.bin`.
@@ -63,9 +70,154 @@ impl ShowFlight {
             timeline: show.timeline.clone(),
             duration_s: show.duration_s,
             limits: show.limits.clone(),
+            first_spare: show.drones.len(),
+            homes: show.drones.iter().map(|d| d.home).collect(),
         }
     }
 
+    /// The show with `spares` spare drones added: their homes on a row beside the home
+    /// grid (1.5 × min_distance apart, two such steps beyond the grid's +y edge), they
+    /// climb with the takeoff, hold dark above their homes, and descend with the landing.
+    pub fn with_spares(mut self, spares: usize) -> Self {
+        if spares == 0 || self.tracks.is_empty() {
+            return self;
+        }
+        let step = 1.5 * self.limits.min_distance_m;
+        let (lo, hi) = self.homes.iter().fold(
+            (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+        );
+        let takeoff = self.timeline.first().map_or(0.0, |e| e.t_arrive_s);
+        let climb = self.tracks[0].eval(takeoff).p - self.homes[0];
+        let landing = self.timeline.last().map_or(self.duration_s, |e| e.t_end_s);
+        let down = landing - takeoff;
+        let cx = 0.5 * (lo.x + hi.x);
+        for k in 0..spares {
+            let home = Vec3::new(
+                cx + (k as f64 - (spares as f64 - 1.0) * 0.5) * step,
+                hi.y + 2.0 * step,
+                lo.z,
+            );
+            let up = home + climb;
+            let mut track = Track::at_rest(home);
+            if takeoff > 0.0 {
+                track.push(Segment::Move {
+                    t0: 0.0,
+                    duration: takeoff,
+                    from: home,
+                    to: up,
+                });
+            }
+            track.hold_until(down.max(takeoff));
+            if landing > down.max(takeoff) {
+                track.push(Segment::Move {
+                    t0: down.max(takeoff),
+                    duration: landing - down.max(takeoff),
+                    from: up,
+                    to: home,
+                });
+            }
+            self.names.push(format!("Spare {}", k + 1));
+            self.tracks.push(track);
+            self.colours.push(ColourTrack::constant([0, 0, 0]));
+            self.homes.push(home);
+        }
+        self
+    }
+
+    /// Whether drone `i` is a spare.
+    pub fn is_spare(&self, i: usize) -> bool {
+        i >= self.first_spare
+    }
+}
+
+/// A spare's flight once it takes the slot of lost drone `slot` at `t0`: the shortest
+/// straight move within the limits from where its design holds it at t0 to where the
+/// slot is designed to be at its end (arriving at rest), then the slot's own trajectory
+/// and colour. Its LED stays dark until it arrives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Takeover {
+    /// The move to the slot.
+    pub lead: Segment,
+    /// When the spare is in the slot, s.
+    pub arrive_s: f64,
+    /// The slot's trajectory.
+    pub slot: Arc<Track>,
+    /// The slot's colour.
+    pub colour: Arc<ColourTrack>,
+}
+
+impl Takeover {
+    /// Spare `spare` of `show` takes the slot of drone `slot` at `t0`.
+    pub fn new(show: &ShowFlight, spare: usize, slot: usize, t0: f64) -> Self {
+        let from = show.tracks[spare].eval(t0).p;
+        // The slot moves while the spare flies: aim at where it will be, and lengthen
+        // the move until that point is reachable within the limits (a few rounds).
+        let mut duration = crate::show::transition::TIME_QUANTUM_S;
+        for _ in 0..8 {
+            let to = show.tracks[slot].eval(t0 + duration).p;
+            let (need, _) = crate::show::transition::min_move_duration(to - from, &show.limits);
+            let need = crate::show::transition::quantise_up(need).max(duration);
+            if need <= duration {
+                break;
+            }
+            duration = need;
+        }
+        let to = show.tracks[slot].eval(t0 + duration).p;
+        Self {
+            lead: Segment::Move {
+                t0,
+                duration,
+                from,
+                to,
+            },
+            arrive_s: t0 + duration,
+            slot: Arc::new(show.tracks[slot].clone()),
+            colour: Arc::new(show.colours[slot].clone()),
+        }
+    }
+
+    /// P^d, Ṗ^d, P̈^d of the spare at `t`.
+    pub fn at(&self, t: f64) -> Kinematics {
+        if t < self.arrive_s {
+            self.lead.eval(t)
+        } else {
+            self.slot.eval(t)
+        }
+    }
+
+    /// The spare's LED at `t`: dark until it arrives, then the slot's colour.
+    pub fn led(&self, t: f64) -> Rgb {
+        if t < self.arrive_s {
+            [0, 0, 0]
+        } else {
+            self.colour.at(t)
+        }
+    }
+}
+
+/// The spare that takes the slot of lost drone `lost` at `t`: the live, unassigned
+/// spare nearest to the slot's designed position (by the spares' true positions),
+/// ties by id.
+pub fn nearest_spare(
+    show: &ShowFlight,
+    lost: usize,
+    t: f64,
+    positions: &[Vec3],
+    available: impl Fn(usize) -> bool,
+) -> Option<usize> {
+    let target = show.tracks[lost].eval(t).p;
+    (show.first_spare..show.len())
+        .filter(|&s| available(s))
+        .min_by(|&a, &b| {
+            (positions[a] - target)
+                .norm()
+                .total_cmp(&(positions[b] - target).norm())
+                .then(a.cmp(&b))
+        })
+}
+
+impl ShowFlight {
     /// Number of drones.
     pub fn len(&self) -> usize {
         self.tracks.len()
@@ -231,7 +383,7 @@ pub fn load_scenario(
     let base = path.parent().unwrap_or(Path::new("."));
     let show_path = crate::show::storyboard::Storyboard::resolve(base, &cfg.file);
     let loaded = load_show(&show_path, &mut |_, _| {})?;
-    let flight = ShowFlight::from_show(&loaded.show);
+    let flight = ShowFlight::from_show(&loaded.show).with_spares(cfg.spares);
     let mut scenario = resolve(value, &cfg, &loaded.show, &flight, &shown)?;
     let flight = std::sync::Arc::new(flight);
     scenario.show_flight = Some(flight.clone());
@@ -247,15 +399,15 @@ fn resolve(
     origin: &str,
 ) -> Result<Scenario, ShowError> {
     use toml::Value;
-    let n = show.drones.len();
+    let n = flight.len();
     let arr = |v: Vec3| Value::Array(vec![v.x.into(), v.y.into(), v.z.into()]);
-    let drones: Vec<Value> = show
-        .drones
+    let drones: Vec<Value> = flight
+        .homes
         .iter()
-        .map(|d| {
+        .map(|home| {
             let mut t = toml::Table::new();
             t.insert("offset".into(), arr(Vec3::zeros()));
-            t.insert("start".into(), arr(d.home));
+            t.insert("start".into(), arr(*home));
             Value::Table(t)
         })
         .collect();
@@ -279,9 +431,9 @@ fn resolve(
     // The box every drone's designed trajectory stays in, with a margin.
     let (mut lo, mut hi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
     let steps = (show.duration_s.ceil() as usize).max(1);
-    for d in &show.drones {
+    for track in &flight.tracks {
         for k in 0..=steps {
-            let p = d.track.eval(show.duration_s * k as f64 / steps as f64).p;
+            let p = track.eval(show.duration_s * k as f64 / steps as f64).p;
             lo = lo.inf(&p);
             hi = hi.sup(&p);
         }
