@@ -42,7 +42,7 @@
 //!
 //! Φ is computed by scaling and squaring of a degree-10 Taylor polynomial (units balanced
 //! by a power-of-two similarity, scaled ‖M dt‖₁ ≤ 1/8, truncation < 3e-18), with +, −, ×
-//! and ÷ on f64 only: no libm call, no `mul_add`, so it is bit-identical on every IEEE
+//! and ÷ on f64 only: no libm call, no fused multiply-add, so it is bit-identical on every IEEE
 //! platform. It is cached per period: a step costs 18 ns (Φ alone 150 ns; release, 2 vCPU).
 //! The eigenvalues of Φ are e^(−ω_o dt): the discrete observer is stable for every
 //! dt > 0, and a step has no truncation error to reason about. For comparison, forward
