@@ -93,6 +93,12 @@ pub fn design_file(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> Result<De
 /// Read a show: a storyboard (`.toml`, compiled) or a Skybrush zipped CSV (`.zip`).
 pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> Result<Loaded, ShowError> {
     let shown = path.display().to_string();
+    if !path.exists() {
+        return Err(ShowError::Unsupported {
+            path: shown,
+            message: "no such file or directory".into(),
+        });
+    }
     if path.is_dir() {
         return Err(ShowError::Unsupported {
             path: shown,

@@ -187,13 +187,12 @@ impl fmt::Display for Limit {
 #[derive(Debug, thiserror::Error)]
 pub enum SkybrushError {
     /// The file could not be read, created, written or renamed.
-    #[error("{file}: {source}")]
+    #[error("{file}: {reason}")]
     Io {
         /// The path.
         file: String,
         /// The operating system's error.
-        #[source]
-        source: io::Error,
+        reason: io::Error,
     },
     /// The bytes are not a ZIP archive this reader understands.
     #[error("{file}: not a readable ZIP archive: {message}")]
@@ -766,7 +765,7 @@ pub fn read_zip_with(path: &Path, limits: &ReadLimits) -> Result<Vec<SampledDron
     let origin = path.display().to_string();
     let file = fs::File::open(path).map_err(|source| SkybrushError::Io {
         file: origin.clone(),
-        source,
+        reason: source,
     })?;
     read_archive(BufReader::new(file), &origin, limits)
 }
@@ -824,7 +823,7 @@ fn read_archive<R: Read + Seek>(
         {
             SkybrushError::Io {
                 file: origin.to_owned(),
-                source,
+                reason: source,
             }
         }
         other => SkybrushError::NotZip {
@@ -993,16 +992,16 @@ fn write_archive<W: Write + Seek>(writer: W, ordered: &[&SampledDrone], origin: 
     let zip_error = |e: zip::result::ZipError| match e {
         zip::result::ZipError::Io(source) => SkybrushError::Io {
             file: origin.to_owned(),
-            source,
+            reason: source,
         },
         other => SkybrushError::Io {
             file: origin.to_owned(),
-            source: io::Error::other(other),
+            reason: io::Error::other(other),
         },
     };
     let io_error = |source: io::Error| SkybrushError::Io {
         file: origin.to_owned(),
-        source,
+        reason: source,
     };
     // Everything that could vary between runs or machines is fixed: timestamp
     // (1980-01-01 00:00, the DOS epoch), host system, permissions, level.
@@ -1057,7 +1056,7 @@ pub fn write_zip(path: &Path, drones: &[SampledDrone]) -> Result<()> {
     let origin = path.display().to_string();
     let io_error = |source: io::Error| SkybrushError::Io {
         file: origin.clone(),
-        source,
+        reason: source,
     };
     // Validate before touching the disk.
     let ordered = checked_order(drones, &origin)?;
@@ -1087,7 +1086,7 @@ pub fn write_zip(path: &Path, drones: &[SampledDrone]) -> Result<()> {
             Err(e) => {
                 return Err(SkybrushError::Io {
                     file: temp_path.display().to_string(),
-                    source: e,
+                    reason: e,
                 });
             }
         }
