@@ -16,6 +16,7 @@ use crate::msg::{
     SensorFrame,
 };
 use crate::rng::{KeyedRng, Purpose};
+use crate::spatial::SpatialGrid;
 
 /// All bodies of the swarm and the world they fly in.
 #[derive(Debug, Clone)]
@@ -37,6 +38,9 @@ pub struct Plant {
     on_loss: OnDroneLoss,
     /// Bodies still in the world (false once a lost drone is `remove`d).
     present: Vec<bool>,
+    /// The present bodies on a uniform grid of cell ≥ R_d, rebuilt whenever the bodies
+    /// change: perception costs O(neighbours) per drone instead of O(N).
+    perception: SpatialGrid,
     tick: u64,
 }
 
@@ -72,7 +76,7 @@ impl Plant {
             })
             .collect();
         let graph = scenario.graph();
-        Self {
+        let mut plant = Self {
             quad: Quadrotor {
                 params,
                 model: scenario.control.strategy.model(),
@@ -99,8 +103,17 @@ impl Plant {
             faults: FaultSchedule::new(&scenario.faults, seed),
             on_loss: scenario.simulation.on_drone_loss,
             present: vec![true; n],
+            perception: SpatialGrid::new(),
             tick: 0,
-        }
+        };
+        plant.rebuild_perception();
+        plant
+    }
+
+    fn rebuild_perception(&mut self) {
+        let points: Vec<Vec3> = self.bodies.iter().map(|b| b.p).collect();
+        let present = &self.present;
+        self.perception.rebuild(&points, self.r_d, |j| present[j]);
     }
 
     /// The tick whose frames are next to be sent.
@@ -151,6 +164,7 @@ impl Plant {
             }
             OnDroneLoss::Remove => self.present[i] = false,
         }
+        self.rebuild_perception();
     }
 
     /// The sensor frame of drone `i` at the current tick.
@@ -172,11 +186,14 @@ impl Plant {
 
         // Every other body within R_d is perceived, live or not: a fallen drone is
         // still a thing to avoid. Nearest first, ties by id.
-        let mut near: Vec<(f64, usize)> = (0..self.bodies.len())
-            .filter(|&j| j != i && self.present[j])
-            .map(|j| ((self.bodies[j].p - me).norm(), j))
-            .filter(|&(d, _)| d <= self.r_d)
-            .collect();
+        // The grid holds exactly the present bodies and yields every one within R_d
+        // with the same distance bits as |p_j − p_i| (`spatial::distance`).
+        let mut near: Vec<(f64, usize)> = Vec::new();
+        self.perception.for_each_near(&me, |j, d| {
+            if j as usize != i {
+                near.push((d, j as usize));
+            }
+        });
         near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         if near.len() > MAX_PERCEIVED_DRONES {
             f.flags |= SensorFrame::FLAG_PERCEPTION_TRUNCATED;
@@ -250,10 +267,83 @@ impl Plant {
             self.gust_model.step(&mut self.gusts[i], normals, self.dt);
         }
         self.tick += 1;
+        self.rebuild_perception();
     }
 
     /// The attitude disturbance D_i(t) acting on drone `i` at time `t`, rad/s².
     pub fn disturbance(&self, i: usize, t: f64) -> Vec3 {
         self.disturbances[i].at(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The all-pairs perception the grid replaced: every other present body within
+    /// R_d, nearest first, ties by id.
+    fn brute(plant: &Plant, i: usize) -> Vec<(f64, usize)> {
+        let me = plant.bodies[i].p;
+        let mut near: Vec<(f64, usize)> = (0..plant.bodies.len())
+            .filter(|&j| j != i && plant.present[j])
+            .map(|j| ((plant.bodies[j].p - me).norm(), j))
+            .filter(|&(d, _)| d <= plant.r_d)
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        near
+    }
+
+    fn plant(n: usize) -> Plant {
+        let s = crate::config::Scenario::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/config/paper.toml"
+        )))
+        .expect("paper scenario")
+        .with_generated_swarm(n)
+        .expect("generated swarm");
+        Plant::new(&s)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Property: grid perception gives exactly the all-pairs result (same drones,
+        /// same order, same truncation flag), for random swarms with drones on cell
+        /// borders and exactly R_d apart, and with removed bodies.
+        #[test]
+        fn grid_perception_equals_all_pairs(
+            coords in proptest::collection::vec((-4i32..4, -4i32..4, 0i32..4, 0u8..4), 2..40),
+            removed in proptest::collection::vec(any::<bool>(), 40),
+        ) {
+            let mut p = plant(coords.len());
+            let r = p.r_d;
+            for (i, &(x, y, z, frac)) in coords.iter().enumerate() {
+                // Multiples of R_d/2 (on cell borders, pairs at exactly R_d) plus a
+                // quarter-step jitter for some.
+                let q = f64::from(frac) * 0.25 * r * 0.5;
+                p.bodies[i].p = Vec3::new(
+                    f64::from(x) * r * 0.5 + q,
+                    f64::from(y) * r * 0.5,
+                    f64::from(z) * r * 0.5 + 10.0,
+                );
+            }
+            for (i, &gone) in removed.iter().take(coords.len()).enumerate() {
+                if gone && i % 3 == 0 {
+                    p.present[i] = false;
+                }
+            }
+            p.rebuild_perception();
+            for i in 0..coords.len() {
+                let want = brute(&p, i);
+                let f = p.frame(i);
+                let got: Vec<usize> =
+                    f.perceived_drones().iter().map(|d| d.id as usize).collect();
+                let want_ids: Vec<usize> =
+                    want.iter().take(MAX_PERCEIVED_DRONES).map(|w| w.1).collect();
+                prop_assert_eq!(got, want_ids, "drone {}", i);
+                let truncated = f.flags & SensorFrame::FLAG_PERCEPTION_TRUNCATED != 0;
+                prop_assert_eq!(truncated, want.len() > MAX_PERCEIVED_DRONES);
+            }
+        }
     }
 }
