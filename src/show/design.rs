@@ -307,10 +307,12 @@ pub fn compile(
             StepConfig::Travel(tv) => {
                 let plan = travel_plan(board, &at, tv, &current, progress)?;
                 let plan = Arc::new(plan);
+                let origin = plan.sample(0.0).p;
                 for (i, tr) in tracks.iter_mut().enumerate() {
                     tr.push(Segment::Travel {
                         t0: t,
                         start: current[i],
+                        origin,
                         plan: plan.clone(),
                     });
                     current[i] = tr.end().1;

@@ -65,6 +65,8 @@ pub enum Segment {
         t0: f64,
         /// Position at `t0`, m.
         start: Vec3,
+        /// The leader's start P_0(0), m (kept so that evaluating never re-samples it).
+        origin: Vec3,
         /// The leader's timed path (shared by every drone of the formation).
         plan: Arc<Plan>,
     },
@@ -99,10 +101,15 @@ pub struct SampledPath {
 impl SampledPath {
     /// A path through `positions` at `times` (s, strictly increasing, same length ≥ 1).
     pub fn new(times: Vec<f64>, positions: Vec<Vec3>) -> Option<Self> {
-        let ok = !times.is_empty()
-            && times.len() == positions.len()
-            && times.windows(2).all(|w| w[0] < w[1]);
-        ok.then_some(Self { times, positions })
+        let path = Self { times, positions };
+        path.is_valid().then_some(path)
+    }
+
+    /// Non-empty, as many positions as times, times strictly increasing.
+    fn is_valid(&self) -> bool {
+        !self.times.is_empty()
+            && self.times.len() == self.positions.len()
+            && self.times.windows(2).all(|w| w[0] < w[1])
     }
 
     /// The sample times, s.
@@ -198,9 +205,12 @@ impl Segment {
         match self {
             Segment::Hold { p, .. } => *p,
             Segment::Move { to, .. } => *to,
-            Segment::Travel { start, plan, .. } => {
-                start + (plan.sample(plan.duration()).p - plan.sample(0.0).p)
-            }
+            Segment::Travel {
+                start,
+                origin,
+                plan,
+                ..
+            } => start + (plan.sample(plan.duration()).p - origin),
             Segment::Hermite { p1, .. } => *p1,
             Segment::Sampled(s) => s.positions[s.positions.len() - 1],
         }
@@ -228,10 +238,15 @@ impl Segment {
                     a: d * (dds / (duration * duration)),
                 }
             }
-            Segment::Travel { t0, start, plan } => {
+            Segment::Travel {
+                t0,
+                start,
+                origin,
+                plan,
+            } => {
                 let s = plan.sample(t - t0);
                 Kinematics {
-                    p: start + (s.p - plan.sample(0.0).p),
+                    p: start + (s.p - origin),
                     v: s.v,
                     a: s.a,
                 }
@@ -319,8 +334,15 @@ impl Track {
                     Segment::Move {
                         duration, from, to, ..
                     } => *duration > 0.0 && finite(from) && finite(to),
-                    Segment::Travel { start, plan, .. } => {
-                        finite(start) && plan.duration().is_finite()
+                    Segment::Travel {
+                        start,
+                        origin,
+                        plan,
+                        ..
+                    } => {
+                        finite(start)
+                            && *origin == plan.sample(0.0).p
+                            && plan.duration().is_finite()
                     }
                     Segment::Hermite {
                         t0,
@@ -330,10 +352,7 @@ impl Track {
                         p1,
                         v1,
                     } => t0 < t1 && finite(p0) && finite(v0) && finite(p1) && finite(v1),
-                    Segment::Sampled(sp) => {
-                        SampledPath::new(sp.times.clone(), sp.positions.clone()).is_some()
-                            && sp.positions.iter().all(finite)
-                    }
+                    Segment::Sampled(sp) => sp.is_valid() && sp.positions.iter().all(finite),
                 };
                 let t0 = s.t0();
                 let in_order = t0.is_finite() && s.t1().is_finite() && t0 >= last - 1e-9;
