@@ -6,15 +6,12 @@ use std::path::{Path, PathBuf};
 use crate::show::check::{self, Limits, Report};
 use crate::show::design::{self, Design, DesignError, EntryReport};
 use crate::show::skybrush::{self, SkybrushError};
-use crate::show::storyboard::{Storyboard, StoryboardError};
+use crate::show::storyboard::Storyboard;
 use crate::show::{EntryKind, Show};
 
 /// Why a show could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum ShowError {
-    /// The storyboard file is unreadable or invalid.
-    #[error(transparent)]
-    Storyboard(#[from] StoryboardError),
     /// The storyboard cannot be compiled into a show.
     #[error("{path}: {error}")]
     Design {
@@ -23,9 +20,9 @@ pub enum ShowError {
         /// Why.
         error: Box<DesignError>,
     },
-    /// The scenario of a show flight is invalid.
+    /// A storyboard, or the scenario of a show flight, is unreadable or invalid.
     #[error(transparent)]
-    Scenario(#[from] crate::config::ConfigError),
+    Config(#[from] crate::config::ConfigError),
     /// A Skybrush file is unreadable or invalid.
     #[error(transparent)]
     Skybrush(#[from] SkybrushError),

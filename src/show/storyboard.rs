@@ -31,41 +31,14 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Airspace, Cylinder};
+use crate::config::{Airspace, ConfigError, Cylinder};
 use crate::planning::{Algorithm, QInit};
 use crate::show::check::Limits;
 use crate::show::track::Rgb;
 
-/// Why a storyboard could not be read.
-#[derive(Debug, thiserror::Error)]
-pub enum StoryboardError {
-    /// The file could not be read.
-    #[error("{path}: cannot read: {reason}")]
-    Io {
-        /// The storyboard file.
-        path: String,
-        /// The underlying error.
-        reason: std::io::Error,
-    },
-    /// Not valid TOML for a storyboard (syntax, unknown field, wrong type).
-    #[error("{path}: {message}")]
-    Parse {
-        /// The storyboard file.
-        path: String,
-        /// The parser's message, with line and column.
-        message: String,
-    },
-    /// A value is out of its allowed range.
-    #[error("{path}: {field}: {message}")]
-    Invalid {
-        /// The storyboard file.
-        path: String,
-        /// Dotted path of the field.
-        field: String,
-        /// What is wrong and what is allowed.
-        message: String,
-    },
-}
+/// Why a storyboard could not be read: the scenario loader's error (the file, then
+/// the parser's message with its line, or the field and the allowed range).
+pub type StoryboardError = ConfigError;
 
 /// A whole storyboard.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
