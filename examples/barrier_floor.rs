@@ -21,7 +21,7 @@ const SLICE: Duration = Duration::from_millis(2);
 /// parent has gone exits instead of waiting for rings that will never come.
 fn drone(run: &str, ticks: u64) {
     let parent = std::os::unix::process::parent_id();
-    let bell = Bell::open(run).expect("open the bell");
+    let bell = Bell::open(run, 1).expect("open the bell");
     let mut seen = bell.frame_gen();
     bell.wake_plant();
     for _ in 0..ticks {
@@ -67,7 +67,7 @@ fn plant(bell: &Bell, n: usize, ticks: u64, ready_from: u32) -> f64 {
 
 fn measure(n: usize, ticks: u64, processes: bool) -> f64 {
     let run = format!("floor-{}-{n}-{}", std::process::id(), u8::from(processes));
-    let bell = Bell::open(&run).expect("open the bell");
+    let bell = Bell::open(&run, n).expect("open the bell");
     let ready_from = bell.plant_seq();
     let us = if processes {
         let exe = std::env::current_exe().expect("own path");

@@ -948,6 +948,19 @@ impl Cylinder {
         (point, normal)
     }
 
+    /// Whether `p` is certainly farther than `d` (≥ 0) from the cylinder: a cheap test
+    /// on squared horizontal distance and height, with a margin far above rounding, so
+    /// that a point it passes would also be found farther than `d` by
+    /// [`Cylinder::nearest_surface`]. Lets callers skip the exact computation.
+    pub fn surely_farther_than(&self, p: Vec3, d: f64) -> bool {
+        let margin = 1e-6 * (1.0 + d + self.radius + p.abs().max());
+        let reach = self.radius + d + margin;
+        let (dx, dy) = (p.x - self.center[0], p.y - self.center[1]);
+        dx * dx + dy * dy > reach * reach
+            || p.z > self.z_max + d + margin
+            || p.z < self.z_min - d - margin
+    }
+
     /// Signed distance from `p` to the cylinder surface, m (negative inside).
     pub fn signed_distance(&self, p: Vec3) -> f64 {
         let (point, normal) = self.nearest_surface(p);
@@ -969,5 +982,36 @@ impl Airspace {
     /// Whether `p` lies inside the box (boundary included).
     pub fn contains(&self, p: Vec3) -> bool {
         (0..3).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Property: the cheap "surely farther" test never skips an obstacle the exact
+        /// clearance puts within d, including points on the border of the test.
+        #[test]
+        fn surely_farther_never_skips_a_near_obstacle(
+            x in -20.0f64..20.0, y in -20.0f64..20.0, z in -5.0f64..25.0,
+            radius in 0.1f64..5.0, d in 0.0f64..6.0, snap in any::<bool>(),
+        ) {
+            let o = Cylinder { center: [1.0, -2.0], radius, z_min: 0.0, z_max: 15.0 };
+            // Some points exactly d from the side wall, where rounding matters most.
+            let p = if snap {
+                let h = Vec3::new(x - 1.0, y + 2.0, 0.0);
+                let u = if h.norm() > 0.0 { h / h.norm() } else { Vec3::x() };
+                Vec3::new(1.0 + u.x * (radius + d), -2.0 + u.y * (radius + d), z.clamp(0.0, 15.0))
+            } else {
+                Vec3::new(x, y, z)
+            };
+            let (point, normal) = o.nearest_surface(p);
+            let clearance = (p - point).dot(&normal);
+            if o.surely_farther_than(p, d) {
+                prop_assert!(clearance > d, "skipped at clearance {} ≤ {}", clearance, d);
+            }
+        }
     }
 }

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{Check, Invalid};
 use crate::formation::Graph;
-use crate::msg::{MAX_DELAY_TICKS, MAX_DRONES};
+use crate::msg::MAX_DELAY_TICKS;
 use crate::rng::{Purpose, uniform};
 
 /// One scheduled fault.
@@ -465,13 +465,26 @@ impl FaultSchedule {
                     _ => true,
                 };
                 here && ticks.is_none_or(|w| in_window(&w, tick)) && {
-                    // One stream per directed link, one draw per share tick.
-                    let link = (j * MAX_DRONES + i) as u32;
+                    // One stream per directed link, one draw per share tick; ids are
+                    // below 2^16 (MAX_DRONES), so the key is unique.
+                    let link = ((j as u32) << 16) | i as u32;
                     uniform(self.seed, Purpose::PacketLoss, link, tick) < *p
                 }
             }
             _ => false,
         })
+    }
+
+    /// The largest extra delay of any link at any tick, in ticks.
+    pub fn max_extra_delay(&self) -> u64 {
+        self.faults
+            .iter()
+            .filter_map(|f| match f {
+                Fault::Delay { extra, .. } => Some(u64::from(*extra)),
+                _ => None,
+            })
+            .max()
+            .unwrap_or(0)
     }
 
     /// Extra delay, in ticks, of the link j → i at receiving tick `tick`.

@@ -84,35 +84,79 @@ impl Graph {
         (0..n).find(|&i| alive[i] && !reached[i])
     }
 
-    /// Every live drone with no path through live drones to a live pinned drone.
+    /// Every live drone with no path through live drones to a live pinned drone, in id
+    /// order (one search from the pinned drones, O(N + E)).
     pub fn unpinned(&self, alive: &[bool]) -> Vec<usize> {
-        let mut out = Vec::new();
-        let mut alive = alive.to_vec();
-        while let Some(i) = self.unpinned_component_member(&alive) {
-            out.push(i);
-            alive[i] = false; // already counted; look for the next one
+        let reached = self.reached_from_pinned(alive);
+        (0..self.n()).filter(|&i| alive[i] && !reached[i]).collect()
+    }
+
+    /// Which drones a live pinned drone reaches through live drones.
+    fn reached_from_pinned(&self, alive: &[bool]) -> Vec<bool> {
+        let n = self.n();
+        let mut reached = vec![false; n];
+        let mut stack: Vec<usize> = (0..n)
+            .filter(|&i| alive[i] && self.pinning[i] > 0.0)
+            .collect();
+        for &i in &stack {
+            reached[i] = true;
         }
-        out
+        while let Some(i) = stack.pop() {
+            for &(j, _) in &self.adjacency[i] {
+                if alive[j] && !reached[j] {
+                    reached[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+        reached
     }
 
     /// Smallest eigenvalue of L + B over the live drones (the algebraic connectivity
     /// with pinning): positive exactly when every live drone has a path to a pinned one.
     /// Returns 0 when no drone is alive.
+    ///
+    /// Up to [`DENSE_EIGEN_LIMIT`] live drones this is a dense symmetric
+    /// eigendecomposition. Beyond, where that is O(N³) time and O(N²) memory, it is 0
+    /// when some live drone cannot reach a pinned one (L + B is then singular), and
+    /// otherwise inverse iteration on the sparse matrix, each step a conjugate-gradient
+    /// solve, to a relative accuracy of about 10⁻⁸ ([`sparse_min_eigenvalue`]).
     pub fn pinned_connectivity(&self, alive: &[bool]) -> f64 {
         let live: Vec<usize> = (0..self.n()).filter(|&i| alive[i]).collect();
         if live.is_empty() {
             return 0.0;
         }
-        let index = |i: usize| live.iter().position(|&k| k == i);
-        let m = live.len();
-        let mut lb = nalgebra::DMatrix::<f64>::zeros(m, m);
+        let mut index = vec![usize::MAX; self.n()];
         for (r, &i) in live.iter().enumerate() {
-            lb[(r, r)] += self.pinning[i];
-            for &(j, w) in &self.adjacency[i] {
-                if let Some(c) = index(j) {
-                    lb[(r, r)] += w;
-                    lb[(r, c)] -= w;
+            index[i] = r;
+        }
+        let m = live.len();
+        // Rows of L + B over the live drones: (diagonal, [(column, −a_ij)]).
+        let rows: Vec<(f64, Vec<(usize, f64)>)> = live
+            .iter()
+            .map(|&i| {
+                let mut diag = self.pinning[i];
+                let mut off = Vec::new();
+                for &(j, w) in &self.adjacency[i] {
+                    if index[j] != usize::MAX {
+                        diag += w;
+                        off.push((index[j], -w));
+                    }
                 }
+                (diag, off)
+            })
+            .collect();
+        if m > DENSE_EIGEN_LIMIT {
+            if self.unpinned_component_member(alive).is_some() {
+                return 0.0;
+            }
+            return sparse_min_eigenvalue(&rows);
+        }
+        let mut lb = nalgebra::DMatrix::<f64>::zeros(m, m);
+        for (r, (diag, off)) in rows.iter().enumerate() {
+            lb[(r, r)] += diag;
+            for &(c, v) in off {
+                lb[(r, c)] += v;
             }
         }
         let eig = lb.symmetric_eigen();
@@ -121,6 +165,80 @@ impl Graph {
             .copied()
             .fold(f64::INFINITY, f64::min)
     }
+}
+
+/// Live swarm size up to which [`Graph::pinned_connectivity`] decomposes the dense
+/// matrix (≈ 0.1 s at 512 here).
+pub const DENSE_EIGEN_LIMIT: usize = 512;
+
+/// Smallest eigenvalue of a symmetric positive definite sparse matrix given by rows
+/// (diagonal, off-diagonal entries): inverse iteration from the all-ones vector (close to
+/// the positive eigenvector of an M-matrix like L + B), each step solving A y = x by
+/// conjugate gradients; the Rayleigh quotient once it changes by less than 10⁻¹⁰
+/// relative. Deterministic: fixed start, fixed operation order.
+pub fn sparse_min_eigenvalue(rows: &[(f64, Vec<(usize, f64)>)]) -> f64 {
+    let m = rows.len();
+    let apply = |x: &[f64], out: &mut [f64]| {
+        for (r, (diag, off)) in rows.iter().enumerate() {
+            let mut v = diag * x[r];
+            for &(c, a) in off {
+                v += a * x[c];
+            }
+            out[r] = v;
+        }
+    };
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let scale = 1.0 / (m as f64).sqrt();
+    let mut x = vec![scale; m];
+    let mut ax = vec![0.0; m];
+    apply(&x, &mut ax);
+    let mut lambda = dot(&x, &ax);
+    let (mut y, mut r, mut p, mut ap) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+    for _ in 0..500 {
+        // Conjugate gradients for A y = x, from y = x / λ (the fixed point's scale).
+        for k in 0..m {
+            y[k] = x[k] / lambda;
+        }
+        apply(&y, &mut ap);
+        for k in 0..m {
+            r[k] = x[k] - ap[k];
+            p[k] = r[k];
+        }
+        let mut rr = dot(&r, &r);
+        let target = 1e-24 * dot(&x, &x) / (lambda * lambda);
+        for _ in 0..20 * m.max(50) {
+            if rr <= target {
+                break;
+            }
+            apply(&p, &mut ap);
+            let alpha = rr / dot(&p, &ap);
+            for k in 0..m {
+                y[k] += alpha * p[k];
+                r[k] -= alpha * ap[k];
+            }
+            let rr_new = dot(&r, &r);
+            let beta = rr_new / rr;
+            rr = rr_new;
+            for k in 0..m {
+                p[k] = r[k] + beta * p[k];
+            }
+        }
+        let norm = dot(&y, &y).sqrt();
+        if !(norm.is_finite() && norm > 0.0) {
+            return lambda;
+        }
+        for k in 0..m {
+            x[k] = y[k] / norm;
+        }
+        apply(&x, &mut ax);
+        let next = dot(&x, &ax);
+        let done = (next - lambda).abs() <= 1e-10 * next.abs();
+        lambda = next;
+        if done {
+            break;
+        }
+    }
+    lambda
 }
 
 /// Spacing of generated formations, m: beyond 2·R_s and close to R_d, so neighbours
@@ -219,6 +337,48 @@ mod tests {
         // (2 − 2cos(π/7) for the path Laplacian with a pinned end).
         let expected = 2.0 - 2.0 * (std::f64::consts::PI / 7.0).cos();
         assert!((g.pinned_connectivity(&[true; 3]) - expected).abs() < 1e-9);
+    }
+
+    #[test]
+    fn sparse_smallest_eigenvalue_matches_the_dense_one_and_a_closed_form() {
+        // Generated grids (4-neighbour, front row pinned) and a k-nearest graph, below
+        // the dense limit: the inverse iteration agrees with the decomposition.
+        for n in [2, 9, 50, 200, 400] {
+            let (_, g) = grid_formation(n, GENERATED_SPACING_M);
+            let graph = Graph::new(n, &g.edges, &g.pinning);
+            let alive = vec![true; n];
+            let dense = graph.pinned_connectivity(&alive);
+            let live: Vec<usize> = (0..n).collect();
+            let rows: Vec<(f64, Vec<(usize, f64)>)> = live
+                .iter()
+                .map(|&i| {
+                    let off: Vec<(usize, f64)> =
+                        graph.neighbours(i).iter().map(|&(j, w)| (j, -w)).collect();
+                    let deg: f64 = graph.neighbours(i).iter().map(|&(_, w)| w).sum();
+                    (deg + graph.pinning(i), off)
+                })
+                .collect();
+            let sparse = sparse_min_eigenvalue(&rows);
+            assert!(
+                (sparse - dense).abs() <= 1e-7 * dense,
+                "n = {n}: sparse {sparse}, dense {dense}"
+            );
+        }
+        // A path of 3000 drones with one pinned end, above the dense limit: the
+        // smallest eigenvalue is 2 − 2 cos(π / (2n + 1)).
+        let n = 3000;
+        let edges: Vec<Edge> = (0..n - 1).map(|i| edge(i, i + 1)).collect();
+        let mut pinning = vec![0.0; n];
+        pinning[0] = 1.0;
+        let g = Graph::new(n, &edges, &pinning);
+        let want = 2.0 - 2.0 * (std::f64::consts::PI / (2.0 * n as f64 + 1.0)).cos();
+        let got = g.pinned_connectivity(&vec![true; n]);
+        assert!((got - want).abs() <= 1e-6 * want, "got {got}, want {want}");
+        // Cut in the middle: the far half cannot reach the pinned end.
+        let mut alive = vec![true; n];
+        alive[n / 2] = false;
+        assert_eq!(g.pinned_connectivity(&alive), 0.0);
+        assert_eq!(g.unpinned(&alive), (n / 2 + 1..n).collect::<Vec<_>>());
     }
 
     #[test]

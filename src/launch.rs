@@ -1067,7 +1067,7 @@ pub fn bench_layout(
                 st.plant_rss_kb,
             )
         }
-        Layout::Threads | Layout::Sequential => {
+        Layout::Threads | Layout::Sequential | Layout::Parallel => {
             let plan = plan_scenario(&s, false)?;
             let dir = RunDir::create(out, &s, &plan)?;
             let ticks = crate::run::tick_count(&s, &plan);

@@ -8,8 +8,10 @@
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Most drones in one swarm.
-pub const MAX_DRONES: usize = 256;
+/// Most drones in one swarm: the fault streams key a directed link by two 16-bit drone
+/// ids (`crate::faults`). No buffer is sized by it; every per-drone array is sized by
+/// the run's N, and what a machine can carry is checked per run (`crate::capacity`).
+pub const MAX_DRONES: usize = 1 << 16;
 /// Most graph neighbours of one drone.
 pub const MAX_NEIGHBOURS: usize = 16;
 /// Most drones one sensor frame reports within the detection radius R_d (the nearest

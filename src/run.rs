@@ -9,13 +9,14 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
 
 use crate::Vec3;
 use crate::analysis::summary::Connectivity;
 use crate::analysis::{FlightMetrics, Summary};
 use crate::config::{Scenario, v3};
 use crate::log::{Event, EventKind, LogError, LogFrame, LogHeader, Record, Recorder, StateHash};
-use crate::msg::{Command, SensorFrame};
+use crate::msg::{Command, MAX_PERCEIVED_DRONES, SensorFrame, StateVector};
 use crate::node::{DroneNode, Plant};
 use crate::planning::{Plan, PlanError};
 use crate::show::fly::{ShowFlight, Takeover};
@@ -207,6 +208,22 @@ pub struct Flight {
     events: Vec<Event>,
     ticks: u64,
     layout: Layout,
+    /// The worker pool of the parallel layout (frames and physics are built on it).
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+/// A pool of one worker thread per core, for the parallel layout.
+pub fn worker_pool() -> Result<Arc<rayon::ThreadPool>, RunError> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|k| format!("swarmshow-worker-{k}"))
+        .build()
+        .map(Arc::new)
+        .map_err(|e| RunError::Io {
+            path: "worker threads".into(),
+            reason: std::io::Error::other(e),
+        })
 }
 
 impl Flight {
@@ -248,7 +265,17 @@ impl Flight {
             events: Vec::new(),
             ticks,
             layout,
+            pool: if layout == Layout::Parallel {
+                Some(worker_pool()?)
+            } else {
+                None
+            },
         })
+    }
+
+    /// The worker pool of the parallel layout.
+    pub fn pool(&self) -> Option<&Arc<rayon::ThreadPool>> {
+        self.pool.as_ref()
     }
 
     /// Ticks this flight will run.
@@ -331,6 +358,7 @@ impl Flight {
         let mut desired = vec![Vec3::zeros(); n];
         let mut lost_ever = Vec::new();
         let mut takeovers: Vec<Option<(usize, Takeover)>> = vec![None; n];
+        let mut truncated = vec![false; n];
         let graph = self.scenario.graph();
         let mut connectivity = vec![self.connectivity_point(&graph, 0)];
         let mut fault_starts: Vec<(u64, usize)> = self
@@ -354,12 +382,28 @@ impl Flight {
                 })?;
                 next_fault += 1;
             }
-            frames.clear();
-            frames.extend(
-                (0..n)
-                    .filter(|&i| self.plant.alive()[i])
-                    .map(|i| self.plant.frame(i)),
-            );
+            let pool = self.pool.clone();
+            self.plant.frames_into(&mut frames, pool.as_deref());
+            // A frame that cannot carry every drone within R_d keeps the nearest; each
+            // time a drone's perception starts being cut short is an event.
+            for f in &frames {
+                let i = f.drone as usize;
+                let cut = f.flags & SensorFrame::FLAG_PERCEPTION_TRUNCATED != 0;
+                if cut && !truncated[i] {
+                    let within = self.plant.bodies_within_rd(i);
+                    self.event(Event {
+                        tick: k,
+                        kind: EventKind::PerceptionTruncated,
+                        drone: Some(i as u32),
+                        other: None,
+                        detail: format!(
+                            "drone {i} has {within} drones within R_d = {} m; its frame carries the nearest {MAX_PERCEIVED_DRONES}",
+                            self.scenario.apf.r_d
+                        ),
+                    })?;
+                }
+                truncated[i] = cut;
+            }
             for f in &mut frames {
                 if let Some((slot, _)) = &takeovers[f.drone as usize] {
                     f.takeover = *slot as u32 + 1;
@@ -408,14 +452,31 @@ impl Flight {
 
             let t = k as f64 * dt;
             let leader = self.plan.sample(t).p;
-            for (i, b) in self.plant.bodies().iter().enumerate() {
-                states[i] = b.to_array();
-                positions[i] = b.p;
-                desired[i] = match (&self.show, &takeovers[i]) {
+            let bodies = self.plant.bodies();
+            let (show, offsets) = (&self.show, &self.offsets);
+            let record = |i: usize, (s, (p, d)): (&mut StateVector, (&mut Vec3, &mut Vec3))| {
+                *s = bodies[i].to_array();
+                *p = bodies[i].p;
+                *d = match (show, &takeovers[i]) {
                     (_, Some((_, tk))) => tk.at(t).p,
                     (Some(show), None) => show.tracks[i].eval(t).p,
-                    (None, None) => leader - self.offsets[i],
+                    (None, None) => leader - offsets[i],
                 };
+            };
+            match pool.as_deref() {
+                None => states
+                    .iter_mut()
+                    .zip(positions.iter_mut().zip(desired.iter_mut()))
+                    .enumerate()
+                    .for_each(|(i, x)| record(i, x)),
+                Some(pool) => pool.install(|| {
+                    states
+                        .par_iter_mut()
+                        .zip(positions.par_iter_mut().zip(desired.par_iter_mut()))
+                        .enumerate()
+                        .with_min_len(64)
+                        .for_each(|(i, x)| record(i, x));
+                }),
             }
             self.hash.tick(k, self.plant.alive(), &states, &commands);
             let new_events = self.metrics.update(
@@ -441,7 +502,7 @@ impl Flight {
                 };
                 self.recorder.write(&Record::Frame(frame))?;
             }
-            self.plant.step(&commands);
+            self.plant.step_on(&commands, pool.as_deref());
             progress(k + 1, self.ticks);
         }
         link.finish(self.ticks, self.plant.alive())?;
@@ -526,7 +587,7 @@ pub fn with_show(node: DroneNode, show: Option<&Arc<ShowFlight>>, i: usize) -> D
     }
 }
 
-/// Fly `scenario` in one process (`sequential` or `threads`), writing the run
+/// Fly `scenario` in one process (`sequential`, `parallel` or `threads`), writing the run
 /// directory `out`. The plan is made first unless given.
 pub fn run_in_process(
     scenario: &Scenario,
@@ -556,7 +617,7 @@ pub fn run_in_process(
 }
 
 /// Fly `scenario` along `plan` into the run directory `dir` (already created) in the
-/// `sequential` or `threads` layout; `progress(done, total)` is called every tick.
+/// `sequential`, `parallel` or `threads` layout; `progress(done, total)` is called every tick.
 pub fn fly_in_process(
     scenario: &Scenario,
     plan: Plan,
@@ -566,13 +627,24 @@ pub fn fly_in_process(
 ) -> Result<Summary, RunError> {
     let plan = Arc::new(plan);
     let show = dir.show_of(scenario)?;
+    let graph = scenario.graph();
     let nodes: Vec<DroneNode> = (0..scenario.n())
-        .map(|i| with_show(DroneNode::new(scenario, plan.clone(), i), show.as_ref(), i))
+        .map(|i| {
+            let node = DroneNode::with_graph(scenario, &graph, plan.clone(), i);
+            with_show(node, show.as_ref(), i)
+        })
         .collect();
     let flight = Flight::new(scenario, plan, layout, dir)?;
     match layout {
         Layout::Sequential => {
             let mut link = SequentialLink::new(nodes);
+            flight.fly(&mut link, dir, progress)
+        }
+        Layout::Parallel => {
+            let pool = flight.pool().cloned().ok_or_else(|| {
+                RunError::Unsupported("the parallel layout has no worker pool".into())
+            })?;
+            let mut link = SequentialLink::parallel(nodes, pool);
             flight.fly(&mut link, dir, progress)
         }
         Layout::Threads => {

@@ -74,7 +74,25 @@ pub struct SpatialGrid {
     sorted: Vec<Vec3>,
     /// Occupied cells in key order.
     cells: Vec<Cell>,
+    /// Cell index of each input point (`u32::MAX` when it is not in the grid).
+    cell_of: Vec<u32>,
+    /// Per cell, the cells of its 3 × 3 neighbour columns: for column (dx, dy) in
+    /// [`NEAR_COLUMNS`] order, the range of cell indices with keys (x+dx, y+dy, z−1..=z+1).
+    columns: Vec<[(u32, u32); 9]>,
 }
+
+/// The 9 columns (dx, dy) around a cell, in the order `for_each_near` visits them.
+const NEAR_COLUMNS: [(i64, i64); 9] = [
+    (-1, -1),
+    (-1, 0),
+    (-1, 1),
+    (0, -1),
+    (0, 0),
+    (0, 1),
+    (1, -1),
+    (1, 0),
+    (1, 1),
+];
 
 impl SpatialGrid {
     /// An empty grid (no points, radius 0).
@@ -151,6 +169,35 @@ impl SpatialGrid {
                 end: end as u32,
             });
             start = end;
+        }
+        self.cell_of.clear();
+        self.cell_of.resize(n, u32::MAX);
+        for (ci, c) in self.cells.iter().enumerate() {
+            for s in c.start..c.end {
+                self.cell_of[self.order[s as usize].1 as usize] = ci as u32;
+            }
+        }
+        // Neighbour columns by forward-only cursors: offsetting every key by one constant
+        // keeps the key order, so each column's bounds only move forward.
+        self.columns.clear();
+        let cells = &self.cells;
+        let mut lo_cur = [0usize; 9];
+        let mut hi_cur = [0usize; 9];
+        for c in cells {
+            let mut ranges = [(0u32, 0u32); 9];
+            for (m, &(dx, dy)) in NEAR_COLUMNS.iter().enumerate() {
+                let lo = [c.key[0] + dx, c.key[1] + dy, c.key[2] - 1];
+                let hi = [lo[0], lo[1], c.key[2] + 1];
+                while lo_cur[m] < cells.len() && cells[lo_cur[m]].key < lo {
+                    lo_cur[m] += 1;
+                }
+                hi_cur[m] = hi_cur[m].max(lo_cur[m]);
+                while hi_cur[m] < cells.len() && cells[hi_cur[m]].key <= hi {
+                    hi_cur[m] += 1;
+                }
+                ranges[m] = (lo_cur[m] as u32, hi_cur[m] as u32);
+            }
+            self.columns.push(ranges);
         }
     }
 
@@ -248,6 +295,31 @@ impl SpatialGrid {
                         }
                     }
                     k += 1;
+                }
+            }
+        }
+    }
+
+    /// [`SpatialGrid::for_each_near`] around point `i` of the last rebuild (itself
+    /// included, at distance 0), with the same calls in the same order but no search:
+    /// the point's cell and its neighbour columns were found when the grid was built.
+    /// Nothing when point `i` is not in the grid.
+    pub fn for_each_near_point(&self, points: &[Vec3], i: usize, mut f: impl FnMut(u32, f64)) {
+        let r = self.radius;
+        let Some(&ci) = self.cell_of.get(i) else {
+            return;
+        };
+        if ci == u32::MAX || r.is_nan() || r < 0.0 {
+            return;
+        }
+        let q = &points[i];
+        for &(a, b) in &self.columns[ci as usize] {
+            for c in &self.cells[a as usize..b as usize] {
+                for s in c.start..c.end {
+                    let d = distance(q, &self.sorted[s as usize]);
+                    if d <= r {
+                        f(self.order[s as usize].1, d);
+                    }
                 }
             }
         }
@@ -366,6 +438,25 @@ mod tests {
             let mut out = Vec::new();
             pairs_within(&moved, r, &mut out);
             prop_assert_eq!(out, brute_pairs(&moved, r));
+        }
+
+        /// Property "near a grid point == near its position": the precomputed
+        /// neighbour columns give the same calls, in the same order, as the search, for
+        /// every point (in the grid or filtered out), also far from the origin.
+        #[test]
+        fn near_point_equals_near_query((points, r) in cloud(), off in prop_oneof![Just(0.0), Just(-3e9), Just(7e17)]) {
+            let moved: Vec<Vec3> = points.iter().map(|p| p + Vec3::new(off, -off, off * 0.5)).collect();
+            let mut grid = SpatialGrid::new();
+            grid.rebuild(&moved, r, |i| i % 4 != 3);
+            for (i, p) in moved.iter().enumerate() {
+                let mut by_point = Vec::new();
+                grid.for_each_near_point(&moved, i, |j, d| by_point.push((j, d)));
+                let mut by_query = Vec::new();
+                if i % 4 != 3 {
+                    grid.for_each_near(p, |j, d| by_query.push((j, d)));
+                }
+                prop_assert_eq!(by_point, by_query, "point {}", i);
+            }
         }
 
         /// Property "near query == brute force" for query points in and around the cloud.

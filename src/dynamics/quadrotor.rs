@@ -242,15 +242,21 @@ impl Quadrotor {
             state.theta = Vec3::zeros();
             state.omega = Vec3::zeros();
         }
-        let deriv =
-            |time: f64, s: &BodyState| self.derivative(s, &applied, wind_accel, disturbance, time);
+        let deriv = |d: Vec3, s: &BodyState| self.derivative(s, &applied, wind_accel, d);
+        // D(t) at the three stage times of a substep, each evaluated once (k2 and k3
+        // share the midpoint); the point-mass model has no attitude to disturb.
+        let d_at = |time: f64| match self.model {
+            Model::PointMass => Vec3::zeros(),
+            Model::EulerSixDof => disturbance.at(time),
+        };
         for k in 0..n {
             let t0 = t + h * f64::from(k);
+            let (d0, d_mid, d1) = (d_at(t0), d_at(t0 + 0.5 * h), d_at(t0 + h));
             let s = *state;
-            let k1 = deriv(t0, &s);
-            let k2 = deriv(t0 + 0.5 * h, &s.plus_scaled(&k1, 0.5 * h));
-            let k3 = deriv(t0 + 0.5 * h, &s.plus_scaled(&k2, 0.5 * h));
-            let k4 = deriv(t0 + h, &s.plus_scaled(&k3, h));
+            let k1 = deriv(d0, &s);
+            let k2 = deriv(d_mid, &s.plus_scaled(&k1, 0.5 * h));
+            let k3 = deriv(d_mid, &s.plus_scaled(&k2, 0.5 * h));
+            let k4 = deriv(d1, &s.plus_scaled(&k3, h));
             let sixth = h / 6.0;
             let combine = |x: Vec3, a: Vec3, b: Vec3, c: Vec3, d: Vec3| {
                 x + (a + b * 2.0 + c * 2.0 + d) * sixth
@@ -265,14 +271,14 @@ impl Quadrotor {
         }
     }
 
-    /// Time derivative of the state under the (already clamped) actuation.
+    /// Time derivative of the state under the (already clamped) actuation and the
+    /// attitude disturbance `disturbance` = D(t), rad/s².
     fn derivative(
         &self,
         s: &BodyState,
         act: &Actuation,
         wind_accel: Vec3,
-        disturbance: &AttitudeDisturbance,
-        t: f64,
+        disturbance: Vec3,
     ) -> BodyState {
         let q = &self.params;
         match self.model {
@@ -288,7 +294,7 @@ impl Quadrotor {
                 theta: s.omega,
                 omega: rotational_coupling(s.omega, q.inertia)
                     + act.moments.component_div(&q.inertia)
-                    + disturbance.at(t),
+                    + disturbance,
             },
         }
     }

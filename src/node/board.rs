@@ -29,22 +29,29 @@ pub enum Selected {
 #[derive(Debug, Clone)]
 pub struct ShareBoard {
     ids: Vec<usize>,
-    /// Shares of each neighbour sorted by tick: every share newer than
-    /// k − MAX_DELAY_TICKS, plus the newest older one (the `hold` fallback).
+    /// Shares of each neighbour sorted by tick: every share newer than k − `horizon`,
+    /// plus the newest older one (the `hold` fallback).
     history: Vec<VecDeque<Share>>,
     policy: StalePolicy,
     max_age: u64,
+    /// The longest delay, in ticks, any selection of this drone can ask for (base
+    /// delay plus the largest scheduled extra delay): older shares can never be
+    /// selected, so keeping them would only cost memory and cache misses.
+    horizon: u64,
 }
 
 impl ShareBoard {
-    /// A board for neighbours `ids` (sorted by id).
-    pub fn new(ids: Vec<usize>, policy: StalePolicy, max_age: u64) -> Self {
-        let history = vec![VecDeque::with_capacity(MAX_DELAY_TICKS + 2); ids.len()];
+    /// A board for neighbours `ids` (sorted by id) whose selections never reach back
+    /// more than `horizon` ticks (at most [`MAX_DELAY_TICKS`]).
+    pub fn new(ids: Vec<usize>, policy: StalePolicy, max_age: u64, horizon: u64) -> Self {
+        let horizon = horizon.min(MAX_DELAY_TICKS as u64);
+        let history = vec![VecDeque::with_capacity(horizon as usize + 3); ids.len()];
         Self {
             ids,
             history,
             policy,
             max_age,
+            horizon,
         }
     }
 
@@ -73,11 +80,11 @@ impl ShareBoard {
     }
 
     /// The share of neighbour index `n` to use for wanted tick `wanted`, at current
-    /// tick `now` (≥ wanted; `now − wanted` never exceeds [`MAX_DELAY_TICKS`]).
+    /// tick `now` (≥ wanted; `now − wanted` never exceeds the board's horizon).
     pub fn select(&mut self, n: usize, wanted: u64, now: u64) -> Selected {
         let h = &mut self.history[n];
         // Forget what no future tick can want, but keep the newest old share.
-        let horizon = now.saturating_sub(MAX_DELAY_TICKS as u64);
+        let horizon = now.saturating_sub(self.horizon);
         while h.len() >= 2 && h[1].tick <= horizon {
             h.pop_front();
         }
@@ -110,7 +117,7 @@ mod tests {
 
     #[test]
     fn selects_by_tick_not_by_arrival() {
-        let mut b = ShareBoard::new(vec![1, 4], StalePolicy::Hold, 3);
+        let mut b = ShareBoard::new(vec![1, 4], StalePolicy::Hold, 3, MAX_DELAY_TICKS as u64);
         // Neighbour 1 is fast: its tick-6 share arrives before tick 5 is wanted.
         b.insert(share(1, 6));
         b.insert(share(1, 5));
@@ -121,7 +128,7 @@ mod tests {
 
     #[test]
     fn hold_keeps_the_last_share_up_to_max_age() {
-        let mut b = ShareBoard::new(vec![2], StalePolicy::Hold, 3);
+        let mut b = ShareBoard::new(vec![2], StalePolicy::Hold, 3, MAX_DELAY_TICKS as u64);
         b.insert(share(2, 10));
         assert_eq!(b.select(0, 10, 11), Selected::Fresh(share(2, 10)));
         assert_eq!(b.select(0, 13, 14), Selected::Held(share(2, 10), 3));
@@ -130,7 +137,7 @@ mod tests {
 
     #[test]
     fn hold_survives_pruning_of_old_history() {
-        let mut b = ShareBoard::new(vec![2], StalePolicy::Hold, 1000);
+        let mut b = ShareBoard::new(vec![2], StalePolicy::Hold, 1000, MAX_DELAY_TICKS as u64);
         for t in 0..100 {
             b.insert(share(2, t));
         }
@@ -143,7 +150,7 @@ mod tests {
 
     #[test]
     fn a_delay_that_starts_reaches_back_in_history() {
-        let mut b = ShareBoard::new(vec![2], StalePolicy::Drop, 0);
+        let mut b = ShareBoard::new(vec![2], StalePolicy::Drop, 0, MAX_DELAY_TICKS as u64);
         for t in 0..=20 {
             b.insert(share(2, t));
             assert_eq!(b.select(0, t, t + 1), Selected::Fresh(share(2, t)));
@@ -154,14 +161,14 @@ mod tests {
 
     #[test]
     fn drop_policy_drops_at_once() {
-        let mut b = ShareBoard::new(vec![2], StalePolicy::Drop, 3);
+        let mut b = ShareBoard::new(vec![2], StalePolicy::Drop, 3, MAX_DELAY_TICKS as u64);
         b.insert(share(2, 10));
         assert_eq!(b.select(0, 11, 12), Selected::Missing);
     }
 
     #[test]
     fn strangers_are_ignored() {
-        let mut b = ShareBoard::new(vec![2], StalePolicy::Hold, 3);
+        let mut b = ShareBoard::new(vec![2], StalePolicy::Hold, 3, MAX_DELAY_TICKS as u64);
         b.insert(share(7, 1));
         assert_eq!(b.select(0, 1, 2), Selected::Missing);
     }

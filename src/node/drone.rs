@@ -20,6 +20,7 @@ use crate::control::tdo::{ObserverGains, TranslationalObserver};
 use crate::control::thrust::thrust_attitude;
 use crate::dynamics::quadrotor::{BodyState, Model};
 use crate::faults::{DroneFault, FaultSchedule};
+use crate::formation::Graph;
 use crate::msg::{Command, SensorFrame, Share, Telemetry};
 use crate::node::board::{Selected, ShareBoard};
 use crate::planning::Plan;
@@ -115,8 +116,13 @@ pub struct DroneNode {
 impl DroneNode {
     /// Drone `id` of a validated scenario, flying `plan`.
     pub fn new(scenario: &Scenario, plan: Arc<Plan>, id: usize) -> Self {
+        Self::with_graph(scenario, &scenario.graph(), plan, id)
+    }
+
+    /// [`DroneNode::new`] with the scenario's graph already built (building it is
+    /// O(N + E): a swarm's nodes share one).
+    pub fn with_graph(scenario: &Scenario, graph: &Graph, plan: Arc<Plan>, id: usize) -> Self {
         let c = &scenario.control;
-        let graph = scenario.graph();
         let neighbours = graph.neighbours(id);
         let start = BodyState::at_rest(scenario.start_position(id));
         let inertia = v3(scenario.drone.inertia);
@@ -142,6 +148,9 @@ impl DroneNode {
                 neighbours.iter().map(|&(j, _)| j).collect(),
                 c.stale_neighbour,
                 u64::from(c.max_age_ticks),
+                u64::from(scenario.simulation.comm_delay_ticks)
+                    + FaultSchedule::new(&scenario.faults, scenario.simulation.seed)
+                        .max_extra_delay(),
             ),
             strategy: c.strategy,
             dt: scenario.simulation.dt,

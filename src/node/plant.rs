@@ -17,6 +17,7 @@ use crate::msg::{
 };
 use crate::rng::{KeyedRng, Purpose};
 use crate::spatial::SpatialGrid;
+use rayon::prelude::*;
 
 /// All bodies of the swarm and the world they fly in.
 #[derive(Debug, Clone)]
@@ -41,6 +42,8 @@ pub struct Plant {
     /// The present bodies on a uniform grid of cell ≥ R_d, rebuilt whenever the bodies
     /// change: perception costs O(neighbours) per drone instead of O(N).
     perception: SpatialGrid,
+    /// Body positions as the perception grid was built from them.
+    positions: Vec<Vec3>,
     tick: u64,
 }
 
@@ -104,6 +107,7 @@ impl Plant {
             on_loss: scenario.simulation.on_drone_loss,
             present: vec![true; n],
             perception: SpatialGrid::new(),
+            positions: Vec::new(),
             tick: 0,
         };
         plant.rebuild_perception();
@@ -111,9 +115,11 @@ impl Plant {
     }
 
     fn rebuild_perception(&mut self) {
-        let points: Vec<Vec3> = self.bodies.iter().map(|b| b.p).collect();
+        self.positions.clear();
+        self.positions.extend(self.bodies.iter().map(|b| b.p));
         let present = &self.present;
-        self.perception.rebuild(&points, self.r_d, |j| present[j]);
+        self.perception
+            .rebuild(&self.positions, self.r_d, |j| present[j]);
     }
 
     /// The tick whose frames are next to be sent.
@@ -169,6 +175,21 @@ impl Plant {
 
     /// The sensor frame of drone `i` at the current tick.
     pub fn frame(&self, i: usize) -> SensorFrame {
+        self.frame_with(i, &mut FrameScratch::default())
+    }
+
+    /// How many other bodies are within R_d of drone `i` (what a truncated frame could
+    /// not carry all of).
+    pub fn bodies_within_rd(&self, i: usize) -> usize {
+        let mut count = 0;
+        self.perception.for_each_near(&self.bodies[i].p, |j, _| {
+            count += usize::from(j as usize != i)
+        });
+        count
+    }
+
+    /// [`Plant::frame`] with reusable buffers (no allocation once warm).
+    fn frame_with(&self, i: usize, scratch: &mut FrameScratch) -> SensorFrame {
         let mut f = SensorFrame::empty(self.tick, i as u32);
         let me = self.bodies[i].p;
         f.state = self.bodies[i].to_array();
@@ -188,18 +209,26 @@ impl Plant {
         // still a thing to avoid. Nearest first, ties by id.
         // The grid holds exactly the present bodies and yields every one within R_d
         // with the same distance bits as |p_j − p_i| (`spatial::distance`).
-        let mut near: Vec<(f64, usize)> = Vec::new();
-        self.perception.for_each_near(&me, |j, d| {
+        let near = &mut scratch.near;
+        near.clear();
+        let push = |j: u32, d: f64| {
             if j as usize != i {
                 near.push((d, j as usize));
             }
-        });
+        };
+        if self.present[i] && self.positions.get(i) == Some(&me) {
+            // In the grid: its neighbour cells are known, no search.
+            self.perception
+                .for_each_near_point(&self.positions, i, push);
+        } else {
+            self.perception.for_each_near(&me, push);
+        }
         near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         if near.len() > MAX_PERCEIVED_DRONES {
             f.flags |= SensorFrame::FLAG_PERCEPTION_TRUNCATED;
             near.truncate(MAX_PERCEIVED_DRONES);
         }
-        for (slot, &(_, j)) in f.drones.iter_mut().zip(&near) {
+        for (slot, &(_, j)) in f.drones.iter_mut().zip(near.iter()) {
             *slot = PerceivedDrone {
                 id: j as u32,
                 _pad: 0,
@@ -208,19 +237,22 @@ impl Plant {
         }
         f.n_drones = near.len() as u32;
 
-        let mut surfaces: Vec<(f64, usize, Vec3, Vec3)> = self
-            .obstacles
-            .iter()
-            .enumerate()
-            .map(|(k, o)| {
-                let (point, normal) = o.nearest_surface(me);
-                ((me - point).dot(&normal), k, point, normal)
-            })
-            .filter(|s| s.0 <= self.r_d)
-            .collect();
+        let surfaces = &mut scratch.surfaces;
+        surfaces.clear();
+        surfaces.extend(
+            self.obstacles
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| !o.surely_farther_than(me, self.r_d))
+                .map(|(k, o)| {
+                    let (point, normal) = o.nearest_surface(me);
+                    ((me - point).dot(&normal), k, point, normal)
+                })
+                .filter(|s| s.0 <= self.r_d),
+        );
         surfaces.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         surfaces.truncate(MAX_PERCEIVED_OBSTACLES);
-        for (slot, s) in f.obstacles.iter_mut().zip(&surfaces) {
+        for (slot, s) in f.obstacles.iter_mut().zip(surfaces.iter()) {
             *slot = PerceivedObstacle {
                 point: s.2.into(),
                 normal: s.3.into(),
@@ -230,41 +262,69 @@ impl Plant {
         f
     }
 
+    /// The frames of the current tick for every live drone, in drone-id order, into
+    /// `out` (cleared first); built on `pool`'s workers when given (each frame depends
+    /// on the plant only, so the result is the same).
+    pub fn frames_into(&self, out: &mut Vec<SensorFrame>, pool: Option<&rayon::ThreadPool>) {
+        out.clear();
+        let live = (0..self.bodies.len()).filter(|&i| self.alive[i]);
+        match pool {
+            None => {
+                let mut scratch = FrameScratch::default();
+                out.extend(live.map(|i| self.frame_with(i, &mut scratch)));
+            }
+            Some(pool) => pool.install(|| {
+                let ids: Vec<usize> = live.collect();
+                ids.par_iter()
+                    .with_min_len(MIN_BODIES_PER_TASK)
+                    .map_init(FrameScratch::default, |scratch, &i| {
+                        self.frame_with(i, scratch)
+                    })
+                    .collect_into_vec(out);
+            }),
+        }
+    }
+
     /// Apply one command per drone (`commands[i]` for drone i; ignored for lost
     /// drones, whose motors are off), integrate one period and advance the tick.
     pub fn step(&mut self, commands: &[Command]) {
-        let t = self.time();
-        for (i, c) in commands.iter().enumerate().take(self.bodies.len()) {
-            let frozen_body = !self.alive[i] && self.on_loss != OnDroneLoss::Fall;
-            if frozen_body {
-                continue; // hovering in place, or removed from the world
-            }
-            let act = if self.alive[i] {
-                Actuation {
-                    thrust: c.thrust,
-                    moments: v3(c.moments),
-                    accel: v3(c.accel),
-                }
-            } else {
-                Actuation {
-                    thrust: 0.0,
-                    moments: Vec3::zeros(),
-                    accel: Vec3::zeros(),
-                }
-            };
-            let wind = self.wind_mean + self.gusts[i] + v3(self.faults.gust(i, self.tick));
-            self.quad.step(
-                &mut self.bodies[i],
-                &act,
-                wind,
-                &self.disturbances[i],
-                t,
-                self.dt,
-                self.substeps,
-            );
-            let mut r = KeyedRng::new(self.seed, Purpose::WindGust, i as u32, self.tick);
-            let normals = [r.normal(), r.normal(), r.normal()];
-            self.gust_model.step(&mut self.gusts[i], normals, self.dt);
+        self.step_on(commands, None);
+    }
+
+    /// [`Plant::step`] with the bodies integrated on `pool`'s workers when given: every
+    /// body's period depends only on its own state, command and keyed random draws, so
+    /// the bits are those of the sequential loop.
+    pub fn step_on(&mut self, commands: &[Command], pool: Option<&rayon::ThreadPool>) {
+        let period = BodyPeriod {
+            quad: &self.quad,
+            alive: &self.alive,
+            on_loss: self.on_loss,
+            wind_mean: self.wind_mean,
+            gust_model: &self.gust_model,
+            disturbances: &self.disturbances,
+            faults: &self.faults,
+            seed: self.seed,
+            tick: self.tick,
+            t: self.time(),
+            dt: self.dt,
+            substeps: self.substeps,
+            commands,
+        };
+        match pool {
+            None => self
+                .bodies
+                .iter_mut()
+                .zip(self.gusts.iter_mut())
+                .enumerate()
+                .for_each(|(i, (b, g))| period.integrate(i, b, g)),
+            Some(pool) => pool.install(|| {
+                self.bodies
+                    .par_iter_mut()
+                    .zip(self.gusts.par_iter_mut())
+                    .enumerate()
+                    .with_min_len(MIN_BODIES_PER_TASK)
+                    .for_each(|(i, (b, g))| period.integrate(i, b, g));
+            }),
         }
         self.tick += 1;
         self.rebuild_perception();
@@ -273,6 +333,73 @@ impl Plant {
     /// The attitude disturbance D_i(t) acting on drone `i` at time `t`, rad/s².
     pub fn disturbance(&self, i: usize, t: f64) -> Vec3 {
         self.disturbances[i].at(t)
+    }
+}
+
+/// Buffers of one frame build, reused across frames.
+#[derive(Debug, Default)]
+struct FrameScratch {
+    /// (distance, id) of the bodies within R_d.
+    near: Vec<(f64, usize)>,
+    /// (signed clearance, index, surface point, normal) of the obstacles within R_d.
+    surfaces: Vec<(f64, usize, Vec3, Vec3)>,
+}
+
+/// Bodies handed to one worker task at least (see [`Plant::step_on`]).
+const MIN_BODIES_PER_TASK: usize = 16;
+
+/// What one body's period needs from the plant, shared read-only by the workers.
+struct BodyPeriod<'a> {
+    quad: &'a Quadrotor,
+    alive: &'a [bool],
+    on_loss: OnDroneLoss,
+    wind_mean: Vec3,
+    gust_model: &'a OrnsteinUhlenbeck,
+    disturbances: &'a [AttitudeDisturbance],
+    faults: &'a FaultSchedule,
+    seed: u64,
+    tick: u64,
+    t: f64,
+    dt: f64,
+    substeps: u32,
+    commands: &'a [Command],
+}
+
+impl BodyPeriod<'_> {
+    /// Integrate body `i` over one period and step its gust state.
+    fn integrate(&self, i: usize, body: &mut BodyState, gust: &mut Vec3) {
+        let Some(c) = self.commands.get(i) else {
+            return;
+        };
+        if !self.alive[i] && self.on_loss != OnDroneLoss::Fall {
+            return; // hovering in place, or removed from the world
+        }
+        let act = if self.alive[i] {
+            Actuation {
+                thrust: c.thrust,
+                moments: v3(c.moments),
+                accel: v3(c.accel),
+            }
+        } else {
+            Actuation {
+                thrust: 0.0,
+                moments: Vec3::zeros(),
+                accel: Vec3::zeros(),
+            }
+        };
+        let wind = self.wind_mean + *gust + v3(self.faults.gust(i, self.tick));
+        self.quad.step(
+            body,
+            &act,
+            wind,
+            &self.disturbances[i],
+            self.t,
+            self.dt,
+            self.substeps,
+        );
+        let mut r = KeyedRng::new(self.seed, Purpose::WindGust, i as u32, self.tick);
+        let normals = [r.normal(), r.normal(), r.normal()];
+        self.gust_model.step(gust, normals, self.dt);
     }
 }
 

@@ -15,7 +15,7 @@
 //! before any drone sees frame k + 1: one barrier per tick, and the
 //! [`crate::node::ShareBoard`] can select shares by tick stamp in every layout.
 //!
-//! Backends: [`sequential`] (one loop), [`local`] (a thread per drone over crossbeam
+//! Backends: [`sequential`] (one loop, or a worker pool), [`local`] (a thread per drone over crossbeam
 //! channels) and [`iox`] (a process per drone over iceoryx2 shared memory).
 
 pub mod iox;
@@ -34,6 +34,10 @@ use crate::node::DroneNode;
 pub enum Layout {
     /// Plant and drones stepped in one loop, in drone-id order.
     Sequential,
+    /// Plant and drones in one process; the drones and the plant's per-drone work
+    /// (frames, physics) on a fixed pool of worker threads, one per core. Bit-identical
+    /// to sequential; the layout for big swarms.
+    Parallel,
     /// One thread per drone, crossbeam channels, the plant on the calling thread.
     Threads,
     /// One OS process per drone and one plant process, iceoryx2 shared memory.
@@ -45,6 +49,7 @@ impl Layout {
     pub fn name(self) -> &'static str {
         match self {
             Layout::Sequential => "sequential",
+            Layout::Parallel => "parallel",
             Layout::Threads => "threads",
             Layout::Processes => "processes",
         }

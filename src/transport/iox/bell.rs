@@ -24,7 +24,6 @@ use std::sync::atomic::{AtomicU32, Ordering::SeqCst};
 use std::time::Duration;
 
 use super::{IoxError, Result, run_prefix};
-use crate::msg::MAX_DRONES;
 
 /// The words of the segment. Each futex word has its own cache line: drones hammer
 /// `answers_left` while the plant sleeps on `plant_seq`.
@@ -45,13 +44,19 @@ struct Words {
     plant_seq: Line,
     /// Non-zero while the plant is inside a futex wait on `plant_seq`.
     plant_sleeping: Line,
-    /// Per drone, bumped by the plant after each frame it sends that drone: a yielding
-    /// drone reads this one word instead of polling its subscriber, which touches
-    /// several pages of iceoryx2's shared memory (each a TLB miss after a switch).
-    posted: [AtomicU32; MAX_DRONES],
 }
 
-const SIZE: usize = std::mem::size_of::<Words>();
+/// Bytes of the fixed words. After them comes one `AtomicU32` per drone of the run,
+/// bumped by the plant after each frame it sends that drone: a yielding drone reads
+/// this one word instead of polling its subscriber, which touches several pages of
+/// iceoryx2's shared memory (each a TLB miss after a switch). The segment is sized for
+/// the run's N, so no swarm size is built in.
+const HEADER: usize = std::mem::size_of::<Words>();
+
+/// Bytes of the segment of a run of `drones` drones.
+fn segment_size(drones: usize) -> usize {
+    HEADER + drones.max(1) * std::mem::size_of::<AtomicU32>()
+}
 
 /// Environment variable that mutes every wake-up a process sends (fault injection).
 pub const MUTE_VAR: &str = "SWARMSHOW_BELL_MUTE";
@@ -70,6 +75,8 @@ pub enum Rung {
 /// One process's mapping of a run's bell.
 pub struct Bell {
     words: *const Words,
+    /// Number of per-drone words after the header.
+    drones: usize,
     path: String,
     /// `SWARMSHOW_BELL_MUTE` is set: this process sends no wake-up system call at all,
     /// so every sleeper it should wake stays asleep until its slice ends — a test of
@@ -93,8 +100,10 @@ pub fn bell_name(run_id: &str) -> String {
 }
 
 impl Bell {
-    /// Open run `run_id`'s bell, creating it if this process is the first of the run.
-    pub fn open(run_id: &str) -> Result<Self> {
+    /// Open run `run_id`'s bell for `drones` drones, creating it if this process is the
+    /// first of the run (a stale segment of the same id is grown when it is smaller).
+    pub fn open(run_id: &str, drones: usize) -> Result<Self> {
+        let size = segment_size(drones);
         let name = format!("/{}", bell_name(run_id));
         let path = format!("/dev/shm{name}");
         let io = |reason: std::io::Error| IoxError::Io {
@@ -111,11 +120,11 @@ impl Bell {
         let mapped = unsafe {
             let mut st: libc::stat = std::mem::zeroed();
             let sized = libc::fstat(fd, &mut st) == 0
-                && (st.st_size as usize >= SIZE || libc::ftruncate(fd, SIZE as libc::off_t) == 0);
+                && (st.st_size as usize >= size || libc::ftruncate(fd, size as libc::off_t) == 0);
             let p = if sized {
                 libc::mmap(
                     std::ptr::null_mut(),
-                    SIZE,
+                    size,
                     libc::PROT_READ | libc::PROT_WRITE,
                     libc::MAP_SHARED,
                     fd,
@@ -135,15 +144,30 @@ impl Bell {
         let p = mapped.map_err(io)?;
         Ok(Self {
             words: p as *const Words,
+            drones: drones.max(1),
             path,
             mute: std::env::var_os(MUTE_VAR).is_some_and(|v| v != "0"),
         })
     }
 
     fn w(&self) -> &Words {
-        // SAFETY: `words` points to a live shared mapping of at least SIZE bytes; every
+        // SAFETY: `words` points to a live shared mapping of at least HEADER bytes; every
         // field is an atomic, so shared access from many processes is sound.
         unsafe { &*self.words }
+    }
+
+    /// Drone `i`'s frame counter; `None` for an id beyond the run's N.
+    fn posted_word(&self, i: usize) -> Option<&AtomicU32> {
+        if i >= self.drones {
+            return None;
+        }
+        // SAFETY: the mapping holds `drones` AtomicU32 words right after the header
+        // (`segment_size`), HEADER is a multiple of 64 so they are aligned, and i is in
+        // range; atomics make shared access sound.
+        unsafe {
+            let base = (self.words as *const u8).add(HEADER) as *const AtomicU32;
+            Some(&*base.add(i))
+        }
     }
 
     // ---- plant side -------------------------------------------------------------
@@ -166,7 +190,9 @@ impl Bell {
 
     /// After sending drone `i` a frame.
     pub fn posted(&self, i: usize) {
-        self.w().posted[i].fetch_add(1, SeqCst);
+        if let Some(w) = self.posted_word(i) {
+            w.fetch_add(1, SeqCst);
+        }
     }
 
     /// After sending a tick's frames: wake every drone sleeping for them (one system
@@ -221,7 +247,7 @@ impl Bell {
     /// How many frames the plant has sent drone `i` (mod 2³²), to be read *before* the
     /// poll of its subscriber.
     pub fn frames_posted(&self, i: usize) -> u32 {
-        self.w().posted[i].load(SeqCst)
+        self.posted_word(i).map_or(0, |w| w.load(SeqCst))
     }
 
     /// After publishing a command: count the answer, and wake the plant if it was the
@@ -252,7 +278,7 @@ impl Drop for Bell {
     fn drop(&mut self) {
         // SAFETY: unmaps exactly the mapping made in `open`; no reference outlives self.
         unsafe {
-            libc::munmap(self.words as *mut libc::c_void, SIZE);
+            libc::munmap(self.words as *mut libc::c_void, segment_size(self.drones));
         }
     }
 }
@@ -318,7 +344,7 @@ mod tests {
     #[test]
     fn a_changed_word_returns_at_once_and_an_unchanged_one_times_out() {
         let run = run_id("wait");
-        let b = Bell::open(&run).unwrap();
+        let b = Bell::open(&run, 4).unwrap();
         let seen = b.frame_gen();
         assert_eq!(
             b.drone_wait(seen.wrapping_add(1), Duration::from_secs(5)),
@@ -331,8 +357,8 @@ mod tests {
     #[test]
     fn two_mappings_share_the_words_and_the_last_answer_wakes_the_plant() {
         let run = run_id("share");
-        let plant = Bell::open(&run).unwrap();
-        let drone = Bell::open(&run).unwrap();
+        let plant = Bell::open(&run, 4).unwrap();
+        let drone = Bell::open(&run, 4).unwrap();
         plant.expect_answers(2);
         let seq = plant.plant_seq();
         assert!(
@@ -351,8 +377,8 @@ mod tests {
     #[test]
     fn a_sleeping_drone_is_woken_by_the_ring_from_another_thread() {
         let run = run_id("ring");
-        let drone = Bell::open(&run).unwrap();
-        let plant = Bell::open(&run).unwrap();
+        let drone = Bell::open(&run, 4).unwrap();
+        let plant = Bell::open(&run, 4).unwrap();
         let seen = drone.frame_gen();
         let ringer = std::thread::spawn(move || {
             // Ring only once the drone is counted as sleeping and has had time to enter

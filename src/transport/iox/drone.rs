@@ -167,7 +167,7 @@ impl IoxDroneLink {
             .create()
             .map_err(|e| port_err(&sname, "the publisher", e))?;
 
-        let bell = Bell::open(run_id)?;
+        let bell = Bell::open(run_id, topology.n())?;
         let seen_posted = bell.frames_posted(id);
         // A hint for the plant's startup barrier; it polls the ports anyway.
         bell.wake_plant();

@@ -144,7 +144,7 @@ impl IoxPlantLink {
             );
             commands.push(f);
         }
-        let bell = Bell::open(run_id)?;
+        let bell = Bell::open(run_id, topology.n())?;
         Ok(Self {
             run: run_id.to_string(),
             cfg,
