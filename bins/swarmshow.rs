@@ -9,7 +9,9 @@ use clap::{Parser, Subcommand};
 
 use swarmshow::config::Scenario;
 use swarmshow::faults::Fault;
-use swarmshow::launch::{BenchMeasurement, LaunchError, LaunchOptions, bench_layout, launch};
+use swarmshow::launch::{
+    BenchMeasurement, LaunchError, LaunchOptions, bench_in_child, bench_layout, launch,
+};
 use swarmshow::show::check::Limits;
 use swarmshow::show::files as show_files;
 use swarmshow::transport::Layout;
@@ -42,6 +44,10 @@ struct FlightArgs {
     /// `link_drop:from=2,to=3,ticks=1000..2000,both`; repeatable.
     #[arg(long = "fault", value_name = "KIND:K=V,...", value_parser = Fault::parse)]
     faults: Vec<Fault>,
+    /// Override simulation.log_every: record every N-th tick in the log (the state
+    /// hash covers every tick). The log is ≈ 450 bytes per drone and recorded frame.
+    #[arg(long, value_name = "N")]
+    log_every: Option<u64>,
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -172,6 +178,10 @@ enum Command {
         /// generated show of each size, e.g. `--shows 100,1000,10000`.
         #[arg(long, value_delimiter = ',', value_name = "N,...")]
         shows: Vec<usize>,
+        /// Internal: fly one in-process measurement and print it as JSON (the parent
+        /// benchmark reads this child's peak memory from wait4).
+        #[arg(long, hide = true)]
+        child: bool,
     },
     /// Compile a show storyboard (formations, transitions, colours), check it against
     /// its limits and write it as a Skybrush zipped CSV.
@@ -271,11 +281,15 @@ fn load(path: &Path) -> Result<Scenario> {
 fn with_overrides(
     mut scenario: Scenario,
     seed: Option<u64>,
+    log_every: Option<u64>,
     faults: Vec<Fault>,
     origin: &Path,
 ) -> Result<Scenario> {
     if let Some(s) = seed {
         scenario.simulation.seed = s;
+    }
+    if let Some(n) = log_every {
+        scenario.simulation.log_every = n;
     }
     scenario.faults.extend(faults);
     scenario
@@ -286,39 +300,28 @@ fn with_overrides(
 
 /// The benchmark table, with the process layout's cost relative to threads.
 fn bench_table(rows: &[BenchMeasurement], dt: f64) -> String {
-    let kb = |v: Option<u64>| v.map_or("-".to_string(), |k| format!("{:.1}", k as f64 / 1024.0));
+    let mb = |v: Option<u64>| v.map_or("-".to_string(), |k| format!("{:.1}", k as f64 / 1024.0));
     let mut out = format!(
-        "{:<11} {:>6} {:>10} {:>10} {:>9} {:>14} {:>12} {:>12} {:>10}\n",
-        "layout",
-        "drones",
-        "µs/tick",
-        "ticks/s",
-        "× real",
-        "drone-steps/s",
-        "plant MB",
-        "drone MB",
-        "vs threads"
+        "{:<11} {:>6} {:>10} {:>14} {:>9} {:>10} {:>12} {:>12}\n",
+        "layout", "drones", "µs/tick", "µs/drone-tick", "× real", "ticks/s", "peak MB", "drone MB"
     );
     for m in rows {
-        let threads = rows
-            .iter()
-            .find(|t| t.drones == m.drones && t.layout == "threads")
-            .map(|t| m.us_per_tick / t.us_per_tick);
         out += &format!(
-            "{:<11} {:>6} {:>10.1} {:>10.0} {:>9.2} {:>14.0} {:>12} {:>12} {:>10}\n",
+            "{:<11} {:>6} {:>10.1} {:>14.3} {:>9.3} {:>10.0} {:>12} {:>12}\n",
             m.layout,
             m.drones,
             m.us_per_tick,
-            m.ticks_per_s,
+            m.us_per_tick / m.drones.max(1) as f64,
             m.real_time_factor,
-            m.ticks_per_s * m.drones as f64,
-            kb(m.plant_rss_kb),
-            kb(m.drone_rss_kb),
-            threads.map_or("-".to_string(), |r| format!("{r:.2}×"))
+            m.ticks_per_s,
+            mb(m.plant_rss_kb),
+            mb(m.drone_rss_kb),
         );
     }
     out += &format!(
-        "(real-time factor at dt = {} ms; memory is peak RSS)",
+        "(real-time factor at dt = {} ms; peak MB is the peak resident set of the run's \
+         process (in-process layouts) or of the plant (processes), drone MB the largest \
+         drone process)",
         dt * 1e3
     );
     out
@@ -337,10 +340,11 @@ fn fly(
         out,
         seed,
         faults,
+        log_every,
         json,
     } = args;
     let config = config.as_path();
-    let scenario = with_overrides(load(config)?, seed, faults, config)?;
+    let scenario = with_overrides(load(config)?, seed, log_every, faults, config)?;
     let scheduled: Vec<u32> = scenario
         .faults
         .iter()
@@ -560,26 +564,42 @@ fn run(cli: Cli) -> Result<ExitCode> {
             json,
             out,
             shows,
+            child,
         } => {
             if !shows.is_empty() {
                 return bench_shows(&shows, json);
             }
             let scenario = load(&config)?;
             let out = out.unwrap_or_else(|| Path::new("runs").join("bench"));
-            let total = (drones.len() * layouts.len()) as u64;
-            let bar = swarmshow::run::progress_bar(total, "bench");
+            if child {
+                let (Some(&n), Some(&layout)) = (drones.first(), layouts.first()) else {
+                    anyhow::bail!("bench --child needs one --drones and one --layouts");
+                };
+                let m = bench_layout(&scenario, layout, n, ticks, &out, None)?;
+                println!("{}", serde_json::to_string(&m)?);
+                return Ok(ExitCode::SUCCESS);
+            }
+            // Every size must fit before the first measurement starts.
+            for &n in &drones {
+                for &layout in &layouts {
+                    swarmshow::capacity::check(n, layout)
+                        .with_context(|| format!("bench {} with {n} drones", layout.name()))?;
+                }
+            }
+            let exe = std::env::current_exe().context("finding the swarmshow binary")?;
             let mut rows = Vec::new();
             for &n in &drones {
                 for &layout in &layouts {
-                    bar.set_message(format!("{} N={n}", layout.name()));
+                    eprintln!("bench: {} with {n} drones, {ticks} ticks", layout.name());
                     let dir = out.join(format!("{}-{n}", layout.name()));
-                    let m = bench_layout(&scenario, layout, n, ticks, &dir, None)
-                        .with_context(|| format!("bench {} with {n} drones", layout.name()))?;
+                    let m = match layout {
+                        Layout::Processes => bench_layout(&scenario, layout, n, ticks, &dir, None),
+                        _ => bench_in_child(&exe, &config, layout, n, ticks, &dir),
+                    }
+                    .with_context(|| format!("bench {} with {n} drones", layout.name()))?;
                     rows.push(m);
-                    bar.inc(1);
                 }
             }
-            bar.finish_and_clear();
             println!("{}", bench_table(&rows, scenario.simulation.dt));
             if let Some(p) = json {
                 let objects: Vec<serde_json::Value> = rows
@@ -592,7 +612,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                             "us_per_tick": m.us_per_tick,
                             "ticks_per_s": m.ticks_per_s,
                             "real_time_factor": m.real_time_factor,
-                            "drone_steps_per_s": m.ticks_per_s * m.drones as f64,
+                            "us_per_drone_tick": m.us_per_tick / m.drones.max(1) as f64,
                             "startup_ms": m.startup_ms,
                             "plant_fds_per_drone": m.plant_fds_per_drone,
                             "plant_rss_kb": m.plant_rss_kb,

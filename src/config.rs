@@ -183,6 +183,10 @@ pub struct SimulationConfig {
     pub seed: u64,
     /// Record every n-th tick in the log; the hash covers every tick (10).
     pub log_every: u64,
+    /// Largest log a run may write, MB (4096): a run whose log would exceed it (or the
+    /// free space of its disk) is refused before it starts, with the `log_every` that
+    /// would fit. One recorded frame is ≈ 450 bytes per drone.
+    pub log_budget_mb: u64,
     /// Ticks between a share's publication and its use by neighbours (1).
     pub comm_delay_ticks: u32,
     /// Transient excluded from the settled formation-error metrics, s (5.0).
@@ -216,6 +220,7 @@ impl Default for SimulationConfig {
             hold_s: 5.0,
             seed: 1,
             log_every: 10,
+            log_budget_mb: 4096,
             comm_delay_ticks: 1,
             settle_s: 5.0,
             on_drone_loss: OnDroneLoss::Fall,
@@ -494,8 +499,15 @@ impl Scenario {
 
     /// The same scenario with `n` generated drones
     /// ([`crate::formation::grid_formation`]) in place of its own drones and graph.
-    /// The result is validated like a loaded file.
+    /// The result is validated like a loaded file; a size beyond [`MAX_DRONES`] is
+    /// refused before anything is generated.
     pub fn with_generated_swarm(&self, n: usize) -> Result<Self, Invalid> {
+        if n == 0 || n > MAX_DRONES {
+            return Err(Invalid::new(
+                "drones",
+                format!("{n} drones given; allowed 1..={MAX_DRONES}"),
+            ));
+        }
         let mut s = self.clone();
         let (drones, graph) =
             crate::formation::grid_formation(n, crate::formation::GENERATED_SPACING_M);
@@ -593,6 +605,7 @@ impl Scenario {
         }
         range("simulation.hold_s", s.hold_s, 0.0, 3_600.0)?;
         int_range("simulation.log_every", s.log_every, 1, 1_000_000)?;
+        int_range("simulation.log_budget_mb", s.log_budget_mb, 1, 100_000_000)?;
         int_range(
             "simulation.comm_delay_ticks",
             s.comm_delay_ticks as u64,
@@ -755,7 +768,7 @@ impl Scenario {
         if n == 0 || n > MAX_DRONES {
             return Err(Invalid::new(
                 "drones",
-                format!("{n} drones given; allowed 1..={MAX_DRONES} (the message capacity)"),
+                format!("{n} drones given; allowed 1..={MAX_DRONES}"),
             ));
         }
         for (i, d) in self.drones.iter().enumerate() {

@@ -4,6 +4,7 @@
 //! The graph carries only the consensus terms of the translational law (DESIGN.md §3);
 //! perception, and so the repulsive field, does not depend on it.
 
+use crate::Vec3;
 use crate::config::{DroneSpec, Edge, GraphConfig};
 
 /// An undirected weighted graph over drones 0..n with pinning gains.
@@ -245,54 +246,99 @@ pub fn sparse_min_eigenvalue(rows: &[(f64, Vec<(usize, f64)>)]) -> f64 {
 /// feel only a weak, mostly cancelling repulsion in the paper's configuration.
 pub const GENERATED_SPACING_M: f64 = 2.5;
 
+/// Most drones in one horizontal layer of a generated formation (32 × 32); bigger
+/// swarms stack layers.
+pub const GENERATED_LAYER_MAX: usize = 1024;
+
 /// A generated formation of `n` drones for scenarios that do not list their drones:
 ///
 /// - slots on a horizontal square grid of `cols = ⌈√n⌉` columns, `spacing` metres
-///   apart, centred on the leader; row 0 flies in front (+x), columns spread along y;
-/// - the communication graph is the grid's 4-neighbourhood (each drone talks to the
-///   drones directly beside, in front of and behind it), weights 1, so a drone has at
-///   most 4 neighbours and the graph is connected;
-/// - the front row is pinned (b_i = 1), every other drone learns the leader's path
-///   through its neighbours.
+///   apart, centred on the leader; row 0 flies in front (+x), columns spread along y.
+///   Beyond [`GENERATED_LAYER_MAX`] drones the grid is 32 × 32 and layers of it stack
+///   upward, `spacing` apart, so 10,000 drones make a block of 80 × 80 × 25 m;
+/// - the communication graph joins each drone to its k nearest (k = 4 in one layer:
+///   beside, in front, behind; k = 6 with layers: also above and below), weights 1,
+///   ties by id ([`k_nearest_edges`]);
+/// - the front row of every layer is pinned (b_i = 1); every other drone learns the
+///   leader's path through its neighbours.
 ///
 /// Returns the drones (in id order, starting in their slots) and the graph.
 pub fn grid_formation(n: usize, spacing: f64) -> (Vec<DroneSpec>, GraphConfig) {
-    let cols = (n as f64).sqrt().ceil().max(1.0) as usize;
-    let rows = n.div_ceil(cols);
+    let per_layer = n.clamp(1, GENERATED_LAYER_MAX);
+    let layers = n.div_ceil(per_layer).max(1);
+    let cols = (per_layer as f64).sqrt().ceil().max(1.0) as usize;
+    let rows = per_layer.div_ceil(cols);
     let centre_r = (rows as f64 - 1.0) / 2.0;
     let centre_c = (cols as f64 - 1.0) / 2.0;
     let mut drones = Vec::with_capacity(n);
-    let mut edges = Vec::new();
+    let mut slots = Vec::with_capacity(n);
     let mut pinning = Vec::with_capacity(n);
     for i in 0..n {
-        let (r, c) = (i / cols, i % cols);
+        let (layer, k) = (i / per_layer, i % per_layer);
+        let (r, c) = (k / cols, k % cols);
         // The slot is P_0 − Δ, so Δ is minus the slot's position relative to the leader.
-        let slot = [
+        let slot = Vec3::new(
             (centre_r - r as f64) * spacing,
             (c as f64 - centre_c) * spacing,
-            0.0,
-        ];
+            layer as f64 * spacing,
+        );
         drones.push(DroneSpec {
-            offset: [-slot[0], -slot[1], -slot[2]],
+            offset: [-slot.x, -slot.y, -slot.z],
             start: None,
         });
-        if c + 1 < cols && i + 1 < n {
-            edges.push(Edge {
-                a: i,
-                b: i + 1,
-                weight: 1.0,
-            });
-        }
-        if i + cols < n {
-            edges.push(Edge {
-                a: i,
-                b: i + cols,
-                weight: 1.0,
-            });
-        }
+        slots.push(slot);
         pinning.push(if r == 0 { 1.0 } else { 0.0 });
     }
+    let k = if layers > 1 { 6 } else { 4 };
+    let edges = k_nearest_edges(&slots, k)
+        .into_iter()
+        .map(|(a, b)| Edge { a, b, weight: 1.0 })
+        .collect();
     (drones, GraphConfig { edges, pinning })
+}
+
+/// Undirected edges joining every drone to its `k` nearest (ties by id), each pair
+/// once, in (a, b) order with a < b.
+pub fn k_nearest_edges(points: &[Vec3], k: usize) -> Vec<(usize, usize)> {
+    let n = points.len();
+    let mut edges = std::collections::BTreeSet::new();
+    if n < 2 || k == 0 {
+        return Vec::new();
+    }
+    // Grow the search radius until every drone has k candidates: the spatial grid keeps
+    // this O(N) for a formation of bounded density.
+    let mut grid = crate::spatial::SpatialGrid::new();
+    let mut radius = {
+        let (lo, hi) = points.iter().fold(
+            (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+        );
+        let extent = (hi - lo).norm().max(1e-3);
+        extent / (n as f64).cbrt().max(1.0)
+    };
+    let want = k.min(n - 1);
+    let mut near: Vec<Vec<(f64, usize)>> = vec![Vec::new(); n];
+    loop {
+        for list in &mut near {
+            list.clear();
+        }
+        grid.rebuild(points, radius, |_| true);
+        grid.for_each_pair(|i, j, d| {
+            near[i as usize].push((d, j as usize));
+            near[j as usize].push((d, i as usize));
+        });
+        if near.iter().all(|l| l.len() >= want) {
+            break;
+        }
+        radius *= 2.0;
+    }
+    for (i, list) in near.iter_mut().enumerate() {
+        list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        for &(_, j) in list.iter().take(want) {
+            edges.insert((i.min(j), i.max(j)));
+        }
+    }
+    edges.into_iter().collect()
 }
 
 #[cfg(test)]
@@ -383,7 +429,7 @@ mod tests {
 
     #[test]
     fn generated_grid_is_connected_pinned_and_spaced() {
-        for n in [1, 2, 3, 4, 7, 16, 64, 256] {
+        for n in [1, 2, 3, 4, 7, 16, 64, 256, 1000, 1500, 2100] {
             let (drones, g) = grid_formation(n, GENERATED_SPACING_M);
             assert_eq!(drones.len(), n);
             let graph = Graph::new(n, &g.edges, &g.pinning);
@@ -392,7 +438,17 @@ mod tests {
                 None,
                 "n = {n}"
             );
-            assert!((0..n).all(|i| graph.neighbours(i).len() <= 4));
+            assert!(
+                (0..n).all(|i| graph.neighbours(i).len() <= crate::msg::MAX_NEIGHBOURS),
+                "n = {n}"
+            );
+            // Interior drones of a layer talk to exactly their 4 grid neighbours (and
+            // the 2 above and below with layers).
+            if n >= 64 {
+                let mid = n.min(GENERATED_LAYER_MAX) / 2 + 3;
+                let want = if n > GENERATED_LAYER_MAX { 6 } else { 4 };
+                assert!(graph.neighbours(mid).len() >= want, "n = {n}");
+            }
             for i in 0..n {
                 for j in 0..i {
                     let d: f64 = (0..3)

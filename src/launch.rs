@@ -58,6 +58,9 @@ pub enum LaunchError {
     /// The lockstep exchange failed.
     #[error(transparent)]
     Transport(#[from] TransportError),
+    /// The swarm does not fit the simulator or this machine.
+    #[error(transparent)]
+    Capacity(#[from] crate::capacity::CapacityError),
     /// A sibling binary was not found.
     #[error(
         "cannot find {name}: looked in {searched}; build it (cargo build) or set \
@@ -118,11 +121,27 @@ pub enum LaunchError {
 }
 
 fn describe(failed: &[ProcessExit]) -> String {
-    failed
+    // A swarm can fail a thousand processes at once: name a few, count the rest.
+    const SHOWN: usize = 4;
+    let mut s = failed
         .iter()
+        .take(SHOWN)
         .map(|p| p.to_string())
         .collect::<Vec<_>>()
-        .join("; ")
+        .join("; ");
+    if failed.len() > SHOWN {
+        s.push_str(&format!("; and {} more", failed.len() - SHOWN));
+    }
+    s
+}
+
+/// `items` as `[a, b, c]`, or the first `shown` of them and how many more.
+pub fn abbreviated<T: std::fmt::Debug>(items: &[T], shown: usize) -> String {
+    if items.len() <= shown {
+        format!("{items:?}")
+    } else {
+        format!("{:?} and {} more", &items[..shown], items.len() - shown)
+    }
 }
 
 /// Result of this module.
@@ -141,6 +160,7 @@ impl LaunchError {
             LaunchError::Transport(TransportError::PeerGone { .. })
             | LaunchError::Run(RunError::Transport(TransportError::PeerGone { .. })) => 3,
             LaunchError::Config(_)
+            | LaunchError::Capacity(_)
             | LaunchError::Invalid { .. }
             | LaunchError::Run(RunError::Invalid(_)) => 2,
             _ => 1,
@@ -797,6 +817,9 @@ const DRONE_GRACE: Duration = Duration::from_secs(5);
 /// module docs). Returns the run's summary read back from `summary.json`.
 pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
     let started = Instant::now();
+    // The swarm must fit the machine before anything is generated, planned or started.
+    let n = opts.drones.unwrap_or(opts.scenario.n());
+    crate::capacity::check(n, opts.layout)?;
     let scenario = match opts.drones {
         Some(n) => with_drones(&opts.scenario, n)?,
         None => opts.scenario.clone(),
@@ -1024,6 +1047,9 @@ pub struct BenchMeasurement {
     pub plant_rss_kb: Option<u64>,
     /// Largest peak resident set of one drone process, kB (processes layout).
     pub drone_rss_kb: Option<u64>,
+    /// Wall time per drone and tick, µs.
+    #[serde(default)]
+    pub us_per_drone_tick: f64,
 }
 
 /// Fly `scenario` with a generated formation of `drones` for `ticks` ticks in `layout`
@@ -1068,17 +1094,23 @@ pub fn bench_layout(
             )
         }
         Layout::Threads | Layout::Sequential | Layout::Parallel => {
+            crate::capacity::check(drones, layout)?;
             let plan = plan_scenario(&s, false)?;
             let dir = RunDir::create(out, &s, &plan)?;
             let ticks = crate::run::tick_count(&s, &plan);
+            let bar = crate::run::progress_bar(ticks, &format!("{} N={drones}", layout.name()));
             let t0 = Instant::now();
             // Time from the first finished tick, so thread start-up is not counted.
             let mut first: Option<Instant> = None;
-            let mut progress = |_: u64, _: u64| {
+            let mut progress = |done: u64, total: u64| {
                 first.get_or_insert_with(Instant::now);
+                if done.is_multiple_of(64) || done == total {
+                    bar.set_position(done);
+                }
             };
             crate::run::fly_in_process(&s, plan, layout, &dir, &mut progress)?;
             let end = Instant::now();
+            bar.finish_and_clear();
             let from = first.unwrap_or(t0);
             let per = if ticks > 1 {
                 (end - from).as_secs_f64() * 1e6 / (ticks - 1) as f64
@@ -1104,7 +1136,72 @@ pub fn bench_layout(
         plant_fds_per_drone: fds,
         plant_rss_kb: rss,
         drone_rss_kb,
+        us_per_drone_tick: us_per_tick / drones.max(1) as f64,
     })
+}
+
+/// [`bench_layout`] of an in-process layout in a child process (`exe bench --child`),
+/// so that the peak memory reported is the run's own — the child's `ru_maxrss` from
+/// `wait4` — and not the high-water mark of a benchmark that has flown bigger swarms
+/// before. The child draws its progress bar on the inherited stderr.
+pub fn bench_in_child(
+    exe: &Path,
+    config: &Path,
+    layout: Layout,
+    drones: usize,
+    ticks: u64,
+    out: &Path,
+) -> Result<BenchMeasurement> {
+    use std::io::Read;
+    let spawn_err = |reason| LaunchError::Spawn {
+        what: format!("bench {} N={drones}", layout.name()),
+        path: exe.display().to_string(),
+        reason,
+    };
+    let mut child = std::process::Command::new(exe)
+        .arg("bench")
+        .arg("--config")
+        .arg(config)
+        .arg("--drones")
+        .arg(drones.to_string())
+        .arg("--layouts")
+        .arg(layout.name())
+        .arg("--ticks")
+        .arg(ticks.to_string())
+        .arg("--out")
+        .arg(out)
+        .arg("--child")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::inherit())
+        .spawn()
+        .map_err(spawn_err)?;
+    let mut text = String::new();
+    if let Some(mut o) = child.stdout.take() {
+        o.read_to_string(&mut text).map_err(spawn_err)?;
+    }
+    let mut status: libc::c_int = 0;
+    // SAFETY: a zeroed rusage for wait4 to fill; the pid is our own child, reaped here
+    // exactly once (the Child handle is not waited on afterwards).
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = child.id() as libc::pid_t;
+    if unsafe { libc::wait4(pid, &mut status, 0, &mut usage) } != pid {
+        return Err(spawn_err(std::io::Error::last_os_error()));
+    }
+    if !libc::WIFEXITED(status) || libc::WEXITSTATUS(status) != 0 {
+        return Err(LaunchError::Failed {
+            run_id: format!("bench {} N={drones}", layout.name()),
+            failed: Vec::new(),
+            processes: Vec::new(),
+        });
+    }
+    let mut m: BenchMeasurement =
+        serde_json::from_str(text.trim()).map_err(|e| LaunchError::Io {
+            path: format!("output of {}", exe.display()),
+            reason: std::io::Error::other(e),
+        })?;
+    // Linux reports ru_maxrss in kB.
+    m.plant_rss_kb = Some(usage.ru_maxrss as u64);
+    Ok(m)
 }
 
 /// The `peak RSS N kB` a drone process reports in its last stderr line.

@@ -24,6 +24,7 @@
 #![deny(missing_docs)]
 
 pub mod analysis;
+pub mod capacity;
 pub mod config;
 pub mod control;
 pub mod dynamics;

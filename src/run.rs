@@ -67,7 +67,9 @@ impl RunDir {
     /// Faults scheduled after the last tick are refused here, before any file is
     /// written or any process started.
     pub fn create(dir: &Path, scenario: &Scenario, plan: &Plan) -> Result<Self, RunError> {
-        check_faults(scenario, tick_count(scenario, plan))?;
+        let ticks = tick_count(scenario, plan);
+        check_faults(scenario, ticks)?;
+        check_log_size(scenario, ticks, dir)?;
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         let rd = Self {
             dir: dir.to_path_buf(),
@@ -190,6 +192,68 @@ fn check_faults(scenario: &Scenario, ticks: u64) -> Result<(), RunError> {
     .map_err(|e| RunError::Invalid(format!("{e}")))
 }
 
+/// The size of the log a flight of `ticks` ticks will write, bytes (an upper estimate).
+pub fn log_size(scenario: &Scenario, ticks: u64) -> u64 {
+    let frames = ticks.div_ceil(scenario.simulation.log_every.max(1));
+    frames.saturating_mul(crate::log::LogFrame::encoded_bytes(scenario.n()))
+}
+
+/// Free bytes on the file system that holds `dir` (or its nearest existing ancestor).
+fn free_bytes(dir: &Path) -> Option<u64> {
+    let mut at = Some(dir);
+    while let Some(d) = at {
+        if d.exists() || d.as_os_str().is_empty() {
+            let d = if d.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                d
+            };
+            let c = std::ffi::CString::new(d.as_os_str().as_encoded_bytes()).ok()?;
+            // SAFETY: a valid NUL-terminated path and a zeroed struct for the result.
+            let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+            if unsafe { libc::statvfs(c.as_ptr(), &mut st) } != 0 {
+                return None;
+            }
+            return Some(st.f_bavail as u64 * st.f_frsize as u64);
+        }
+        at = d.parent();
+    }
+    None
+}
+
+/// Refuse, before anything is written, a flight whose log would exceed
+/// `simulation.log_budget_mb` or the free space of the disk, naming the `log_every`
+/// that would fit.
+fn check_log_size(scenario: &Scenario, ticks: u64, dir: &Path) -> Result<(), RunError> {
+    let bytes = log_size(scenario, ticks);
+    let budget = scenario.simulation.log_budget_mb.saturating_mul(1_000_000);
+    let free = free_bytes(dir);
+    let (limit, what) = match free {
+        Some(f) if f < budget => (f, format!("the {:.0} MB free on its disk", f as f64 / 1e6)),
+        _ => (
+            budget,
+            format!(
+                "simulation.log_budget_mb = {}",
+                scenario.simulation.log_budget_mb
+            ),
+        ),
+    };
+    if bytes <= limit {
+        return Ok(());
+    }
+    let every = scenario.simulation.log_every;
+    let fits = (every as f64 * bytes as f64 / limit.max(1) as f64).ceil() as u64;
+    let per_s = bytes as f64 / 1e6 / (ticks as f64 * scenario.simulation.dt);
+    Err(RunError::Invalid(format!(
+        "the log of {} drones over {ticks} ticks would be {:.0} MB ({per_s:.1} MB per \
+         simulated second, recording every {every} ticks), more than {what}; set \
+         simulation.log_every to {fits} or more (`--log-every {fits}`), or raise \
+         simulation.log_budget_mb",
+        scenario.n(),
+        bytes as f64 / 1e6,
+    )))
+}
+
 /// Number of ticks a scenario flies with a given plan.
 pub fn tick_count(scenario: &Scenario, plan: &Plan) -> u64 {
     (scenario.duration(plan.duration()) / scenario.simulation.dt).ceil() as u64
@@ -211,6 +275,12 @@ pub struct Flight {
     /// The worker pool of the parallel layout (frames and physics are built on it).
     pool: Option<Arc<rayon::ThreadPool>>,
 }
+
+/// Smallest swarm the parallel layout hands to its worker pool: below it, waking the
+/// workers several times a tick costs more than the drones' work (measured: 64 drones
+/// took 330 µs a tick on the pool, 124 µs in id order), so smaller swarms are stepped
+/// in id order on the plant's thread — the same bits either way.
+pub const PARALLEL_MIN_DRONES: usize = 128;
 
 /// A pool of one worker thread per core, for the parallel layout.
 pub fn worker_pool() -> Result<Arc<rayon::ThreadPool>, RunError> {
@@ -265,7 +335,7 @@ impl Flight {
             events: Vec::new(),
             ticks,
             layout,
-            pool: if layout == Layout::Parallel {
+            pool: if layout == Layout::Parallel && scenario.n() >= PARALLEL_MIN_DRONES {
                 Some(worker_pool()?)
             } else {
                 None
@@ -534,6 +604,8 @@ impl Flight {
             connectivity,
             events: self.events,
             show: None,
+            log_bytes: std::fs::metadata(dir.log()).map_or(0, |m| m.len()),
+            log_every,
         };
         let mut summary = summary;
         if self.show.is_some() {
@@ -641,10 +713,10 @@ pub fn fly_in_process(
             flight.fly(&mut link, dir, progress)
         }
         Layout::Parallel => {
-            let pool = flight.pool().cloned().ok_or_else(|| {
-                RunError::Unsupported("the parallel layout has no worker pool".into())
-            })?;
-            let mut link = SequentialLink::parallel(nodes, pool);
+            let mut link = match flight.pool() {
+                Some(pool) => SequentialLink::parallel(nodes, pool.clone()),
+                None => SequentialLink::new(nodes),
+            };
             flight.fly(&mut link, dir, progress)
         }
         Layout::Threads => {

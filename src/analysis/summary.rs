@@ -62,6 +62,12 @@ pub struct Summary {
     /// How the flight of a show strayed from its design (show scenarios only).
     #[serde(default)]
     pub show: Option<ShowSummary>,
+    /// Size of `log.bin`, bytes.
+    #[serde(default)]
+    pub log_bytes: u64,
+    /// The log recorded every this many ticks.
+    #[serde(default)]
+    pub log_every: u64,
 }
 
 /// The flown show against its design: drift and the safety check of the flight.
@@ -174,6 +180,17 @@ impl fmt::Display for Summary {
             self.max_formation_error_settled_m,
             self.final_formation_error_m
         )?;
+        if self.log_bytes > 0 && self.duration_s > 0.0 {
+            writeln!(
+                f,
+                "log               {:.1} MB, {:.2} MB per simulated second (every {} ticks, {:.0} bytes per drone and frame)",
+                self.log_bytes as f64 / 1e6,
+                self.log_bytes as f64 / 1e6 / self.duration_s,
+                self.log_every,
+                crate::log::LogFrame::encoded_bytes(self.drones as usize) as f64
+                    / f64::from(self.drones.max(1))
+            )?;
+        }
         if !self.lost_drones.is_empty() {
             writeln!(f, "lost drones       {:?}", self.lost_drones)?;
         }

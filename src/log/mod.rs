@@ -123,6 +123,35 @@ pub struct LogFrame {
     pub disturbance: Vec<[f64; 3]>,
 }
 
+impl LogFrame {
+    /// Encoded bytes of one recorded frame of `n` drones (an upper estimate: integers
+    /// are encoded with their widest variable-length form, floats are 8 bytes).
+    pub fn encoded_bytes(n: usize) -> u64 {
+        let size = |drones: usize| {
+            let wide = Command {
+                tick: u64::MAX,
+                drone: u32::MAX,
+                ..Command::default()
+            };
+            let mut command = wide;
+            command.telemetry.neighbours_used = u32::MAX;
+            command.telemetry.apf_capped = u32::MAX;
+            let frame = Record::Frame(LogFrame {
+                tick: u64::MAX,
+                states: vec![[1.0; 12]; drones],
+                commands: vec![command; drones],
+                alive: vec![true; drones],
+                disturbance: vec![[1.0; 3]; drones],
+            });
+            bincode::serde::encode_to_vec(&frame, bincode::config::standard())
+                .map_or(0, |v| v.len() as u64)
+        };
+        let (one, two) = (size(1), size(2));
+        let per_drone = two.saturating_sub(one);
+        one.saturating_sub(per_drone) + per_drone * n as u64
+    }
+}
+
 /// One entry of the log.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Record {

@@ -305,49 +305,7 @@ impl ShowFlight {
     }
 }
 
-/// Undirected edges joining every drone to its `k` nearest (ties by id), each pair
-/// once, in (a, b) order with a < b.
-pub fn k_nearest_edges(points: &[Vec3], k: usize) -> Vec<(usize, usize)> {
-    let n = points.len();
-    let mut edges = std::collections::BTreeSet::new();
-    if n < 2 || k == 0 {
-        return Vec::new();
-    }
-    // Grow the search radius until every drone has k candidates: the spatial grid keeps
-    // this O(N) for a formation of bounded density.
-    let mut grid = crate::spatial::SpatialGrid::new();
-    let mut radius = {
-        let (lo, hi) = points.iter().fold(
-            (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
-            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
-        );
-        let extent = (hi - lo).norm().max(1e-3);
-        extent / (n as f64).cbrt().max(1.0)
-    };
-    let want = k.min(n - 1);
-    let mut near: Vec<Vec<(f64, usize)>> = vec![Vec::new(); n];
-    loop {
-        for list in &mut near {
-            list.clear();
-        }
-        grid.rebuild(points, radius, |_| true);
-        grid.for_each_pair(|i, j, d| {
-            near[i as usize].push((d, j as usize));
-            near[j as usize].push((d, i as usize));
-        });
-        if near.iter().all(|l| l.len() >= want) {
-            break;
-        }
-        radius *= 2.0;
-    }
-    for (i, list) in near.iter_mut().enumerate() {
-        list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        for &(_, j) in list.iter().take(want) {
-            edges.insert((i.min(j), i.max(j)));
-        }
-    }
-    edges.into_iter().collect()
-}
+pub use crate::formation::k_nearest_edges;
 
 /// Read a scenario file; when it flies a show (`[show]` without `drones`), load the
 /// show it names (relative to the scenario file), fill the drones, graph, airspace and

@@ -89,8 +89,9 @@ pub enum IoxError {
     },
     /// Not every drone reported ready within the startup timeout.
     #[error(
-        "run {run}: drones {missing:?} did not report ready within {waited_ms} ms \
-         ({ready} of {n} ready)"
+        "run {run}: drones {} did not report ready within {waited_ms} ms \
+         ({ready} of {n} ready)",
+        crate::launch::abbreviated(missing, 12)
     )]
     StartupTimeout {
         /// Run id.
@@ -185,10 +186,10 @@ const SENSOR_BUFFER: usize = 4;
 const COMMAND_BUFFER: usize = 4;
 
 /// File descriptors the plant holds per drone, with margin: measured 8.4 per drone at
-/// N = 64 (542 fds) since the wake-ups moved to the [`bell`], 15–17 with iceoryx2 event
-/// services (the prototype's 975 fds at N = 64). Used to refuse an N the RLIMIT_NOFILE
-/// cannot carry.
-pub const PLANT_FDS_PER_DRONE: u64 = 20;
+/// N = 64 (542 fds) and 9.7 at N = 256 since the wake-ups moved to the [`bell`] (15–17
+/// with iceoryx2 event services, the prototype's 975 fds at N = 64). Used to refuse an
+/// N the RLIMIT_NOFILE cannot carry: with a hard limit of 20,000, up to 1,661 drones.
+pub const PLANT_FDS_PER_DRONE: u64 = 12;
 /// Fixed file descriptors of the plant (std streams, log, iceoryx2's own files).
 pub const PLANT_FDS_BASE: u64 = 64;
 

@@ -114,15 +114,22 @@ impl IoxDroneLink {
     ) -> Result<Self> {
         let cfg = run_config(run_id)?;
         let name = drone_node_name(id);
-        for e in list_nodes(&cfg, false)? {
-            if e.alive && e.name == name {
-                return Err(IoxError::Duplicate {
+        // A second live process claiming this id cannot take the sensor service's one
+        // subscriber slot. Only then are the run's nodes listed, to name it: listing
+        // costs O(N) on every start, O(N²) for a swarm.
+        let duplicate_or = |port_error: IoxError| -> IoxError {
+            let Ok(nodes) = list_nodes(&cfg, false) else {
+                return port_error;
+            };
+            match nodes.into_iter().find(|e| e.alive && e.name == name) {
+                Some(e) => IoxError::Duplicate {
                     run: run_id.to_string(),
                     role: format!("drone {id}"),
                     pid: e.pid.unwrap_or(0),
-                });
+                },
+                None => port_error,
             }
-        }
+        };
         let node = create_node(&cfg, run_id, &name)?;
         let mut term = Termination::new();
         // The first look installs iceoryx2's SIGINT/SIGTERM handler.
@@ -138,7 +145,7 @@ impl IoxDroneLink {
         let sensor = sensor_factory
             .subscriber_builder()
             .create()
-            .map_err(|e| port_err(&sname, "the subscriber", e))?;
+            .map_err(|e| duplicate_or(port_err(&sname, "the subscriber", e)))?;
 
         let sname = names.share(id);
         let share_factory = open_pubsub::<Share>(&node, &sname, share_limits(topology, id))?;

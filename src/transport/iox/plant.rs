@@ -200,7 +200,13 @@ impl IoxPlantLink {
                 return Err(IoxError::Terminated);
             }
             for (i, slot) in shares.iter_mut().enumerate() {
-                if slot.is_none() {
+                // Drone i's share service is created by drone i or by a neighbour
+                // subscribing to it, each before its command publisher: until one of
+                // them is up there is nothing to open (a failed open costs file-system
+                // lookups, N of them per round for a swarm still starting).
+                let up = |k: usize| self.commands[k].dynamic_config().number_of_publishers() > 0;
+                let created = up(i) || self.topology.neighbours[i].iter().any(|&k| up(k));
+                if slot.is_none() && created {
                     let name = service_name(&self.names.share(i))?;
                     // Not there yet: drone i has not started; looked at again next round.
                     *slot = self
