@@ -67,7 +67,12 @@ impl ShareBoard {
             return;
         };
         let h = &mut self.history[n];
-        // Shares almost always arrive in tick order; keep the deque sorted anyway.
+        // Shares almost always arrive in tick order: a newer share goes at the back.
+        if h.back().is_none_or(|b| b.tick < share.tick) {
+            h.push_back(share);
+            return;
+        }
+        // Otherwise keep the deque sorted.
         let at = h
             .iter()
             .rposition(|s| s.tick <= share.tick)

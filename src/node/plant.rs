@@ -191,6 +191,24 @@ impl Plant {
     /// [`Plant::frame`] with reusable buffers (no allocation once warm).
     fn frame_with(&self, i: usize, scratch: &mut FrameScratch) -> SensorFrame {
         let mut f = SensorFrame::empty(self.tick, i as u32);
+        self.fill_frame(i, scratch, &mut f);
+        f
+    }
+
+    /// Write drone `i`'s frame of the current tick into `f`, whatever `f` held before:
+    /// every field is set, and the perception slots beyond the counts are zero, so the
+    /// result equals [`Plant::frame`] — but only the slots in use are written (a frame
+    /// is 1.9 kB; a tick of 10,000 frames built from scratch moves 19 MB).
+    fn fill_frame(&self, i: usize, scratch: &mut FrameScratch, f: &mut SensorFrame) {
+        let (old_drones, old_obstacles) = (
+            (f.n_drones as usize).min(MAX_PERCEIVED_DRONES),
+            (f.n_obstacles as usize).min(MAX_PERCEIVED_OBSTACLES),
+        );
+        f.tick = self.tick;
+        f.drone = i as u32;
+        f.flags = 0;
+        f.neighbour_alive = 0;
+        f.takeover = 0;
         let me = self.bodies[i].p;
         f.state = self.bodies[i].to_array();
         if let Some(sigma) = self.faults.sensor_noise(i, self.tick) {
@@ -236,6 +254,9 @@ impl Plant {
             };
         }
         f.n_drones = near.len() as u32;
+        for slot in f.drones.iter_mut().take(old_drones).skip(near.len()) {
+            *slot = PerceivedDrone::default();
+        }
 
         let surfaces = &mut scratch.surfaces;
         surfaces.clear();
@@ -259,28 +280,39 @@ impl Plant {
             };
         }
         f.n_obstacles = surfaces.len() as u32;
-        f
+        for slot in f
+            .obstacles
+            .iter_mut()
+            .take(old_obstacles)
+            .skip(surfaces.len())
+        {
+            *slot = PerceivedObstacle::default();
+        }
     }
 
     /// The frames of the current tick for every live drone, in drone-id order, into
-    /// `out` (cleared first); built on `pool`'s workers when given (each frame depends
-    /// on the plant only, so the result is the same).
+    /// `out`; built on `pool`'s workers when given (each frame depends on the plant
+    /// only, so the result is the same). `out`'s frames are rewritten in place
+    /// ([`Plant::fill_frame`]): a warm buffer costs no allocation and no full-frame copy.
     pub fn frames_into(&self, out: &mut Vec<SensorFrame>, pool: Option<&rayon::ThreadPool>) {
-        out.clear();
-        let live = (0..self.bodies.len()).filter(|&i| self.alive[i]);
+        let live = self.alive.iter().filter(|a| **a).count();
+        out.resize(live, SensorFrame::empty(self.tick, 0));
+        let ids = (0..self.bodies.len()).filter(|&i| self.alive[i]);
         match pool {
             None => {
                 let mut scratch = FrameScratch::default();
-                out.extend(live.map(|i| self.frame_with(i, &mut scratch)));
+                for (f, i) in out.iter_mut().zip(ids) {
+                    self.fill_frame(i, &mut scratch, f);
+                }
             }
             Some(pool) => pool.install(|| {
-                let ids: Vec<usize> = live.collect();
-                ids.par_iter()
+                let ids: Vec<usize> = ids.collect();
+                out.par_iter_mut()
+                    .zip(ids.par_iter())
                     .with_min_len(MIN_BODIES_PER_TASK)
-                    .map_init(FrameScratch::default, |scratch, &i| {
-                        self.frame_with(i, scratch)
-                    })
-                    .collect_into_vec(out);
+                    .for_each_init(FrameScratch::default, |scratch, (f, &i)| {
+                        self.fill_frame(i, scratch, f)
+                    });
             }),
         }
     }
@@ -459,7 +491,32 @@ mod tests {
                     p.present[i] = false;
                 }
             }
+            // A frame buffer dirty from another arrangement (every drone at one
+            // point: all frames full) is rewritten to exactly the fresh frames.
+            let mut reused = Vec::new();
+            let saved: Vec<Vec3> = p.bodies.iter().map(|b| b.p).collect();
+            for b in p.bodies.iter_mut() {
+                b.p = Vec3::new(0.0, 0.0, 10.0);
+            }
             p.rebuild_perception();
+            p.frames_into(&mut reused, None);
+            for (b, q) in p.bodies.iter_mut().zip(&saved) {
+                b.p = *q;
+            }
+            p.rebuild_perception();
+            p.frames_into(&mut reused, None);
+            let fresh: Vec<SensorFrame> =
+                (0..coords.len()).filter(|&i| p.alive[i]).map(|i| p.frame(i)).collect();
+            prop_assert_eq!(reused.len(), fresh.len());
+            for (a, b) in reused.iter().zip(&fresh) {
+                prop_assert_eq!(
+                    (a.tick, a.drone, a.flags, a.neighbour_alive, a.n_drones, a.n_obstacles),
+                    (b.tick, b.drone, b.flags, b.neighbour_alive, b.n_drones, b.n_obstacles)
+                );
+                prop_assert_eq!(a.state, b.state);
+                prop_assert_eq!(&a.drones[..], &b.drones[..]);
+                prop_assert_eq!(&a.obstacles[..], &b.obstacles[..]);
+            }
             for i in 0..coords.len() {
                 let want = brute(&p, i);
                 let f = p.frame(i);
