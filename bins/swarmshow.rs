@@ -227,6 +227,22 @@ enum Command {
         #[arg(long)]
         designed: bool,
     },
+    /// Write a show or run as one self-contained HTML page (no network at view time):
+    /// the drones in their LED colours in 3D, the design as ghosts and the drift, the
+    /// checks broken at each moment, events and violations on the time line, charts.
+    /// INPUT is a storyboard (.toml), a Skybrush zip (.zip) or a run directory.
+    ///
+    /// Exit status: 0 when written; 2 for bad input; 1 when the page cannot be written.
+    View {
+        /// A storyboard, a Skybrush zipped CSV, or a run directory (show or not).
+        input: PathBuf,
+        /// Page to write; default RUN_DIR/view.html, or runs/<file stem>/view.html.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Frames per second sampled into the page (it interpolates between them).
+        #[arg(long, default_value_t = swarmshow::view::DEFAULT_FPS)]
+        fps: f64,
+    },
     /// Metrics of a finished run, from its log: a table, or JSON for scripts.
     Analyze {
         /// Run directory (holds scenario.toml, plan.bin, log.bin).
@@ -509,6 +525,31 @@ fn check(show: &Path, json: Option<PathBuf>, fps: f64, limits: &LimitArgs) -> Re
     })
 }
 
+/// `swarmshow view`: write the page and say what it holds.
+fn view(input: &Path, output: Option<PathBuf>, fps: f64) -> Result<()> {
+    let out = output.unwrap_or_else(|| {
+        if input.is_dir() {
+            input.join("view.html")
+        } else {
+            let stem = input.file_stem().unwrap_or(input.as_os_str());
+            Path::new("runs").join(stem).join("view.html")
+        }
+    });
+    let s = swarmshow::view::view(input, &out, fps)?;
+    println!(
+        "written           {} ({} drones, {} frames at {fps} fps, {:.1} kB; data {:.1} kB \
+         deflated from {:.1} kB; positions within {:.2} mm)",
+        out.display(),
+        s.drones,
+        s.frames,
+        s.page_bytes as f64 / 1024.0,
+        s.compressed_bytes as f64 / 1024.0,
+        s.raw_bytes as f64 / 1024.0,
+        s.max_error_m * 1e3
+    );
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Plan {
@@ -633,6 +674,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let n = show_files::export_run(&run_dir, &out, fps, designed)?;
             println!("{} ({n} drones at {fps} fps)", out.display());
         }
+        Command::View { input, output, fps } => view(&input, output, fps)?,
         Command::Analyze { run_dir, json } => {
             let analysis = swarmshow::analysis::analyze(&run_dir)?;
             if json {
@@ -683,6 +725,8 @@ fn main() -> ExitCode {
                 }
             } else if let Some(s) = e.downcast_ref::<show_files::ShowError>() {
                 if s.is_bad_input() { 2 } else { 1 }
+            } else if let Some(v) = e.downcast_ref::<swarmshow::view::ViewError>() {
+                if v.is_bad_input() { 2 } else { 1 }
             } else if e.downcast_ref::<swarmshow::config::ConfigError>().is_some()
                 || e.downcast_ref::<swarmshow::config::Invalid>().is_some()
                 || matches!(

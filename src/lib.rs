@@ -17,7 +17,8 @@
 //! - [`show`]: light shows: storyboards of formations compiled into per-drone
 //!   trajectories and colours, optimal transitions, the safety check, Skybrush files;
 //! - [`log`] and [`analysis`]: the run log with its streaming state hash, and the
-//!   metrics computed from it.
+//!   metrics computed from it;
+//! - [`view`]: a show or run as one self-contained HTML page with a WebGL2 3D view.
 //!
 //! `dynamics`, `control`, `planning` and `node` are pure computation: explicit inputs
 //! and `dt`, no clock, no I/O, no threads, no global state.
@@ -40,6 +41,7 @@ pub mod show;
 pub mod showbench;
 pub mod spatial;
 pub mod transport;
+pub mod view;
 
 /// 3-vector of `f64` used for positions (m), velocities (m/s), angles (rad) and so on.
 pub type Vec3 = nalgebra::Vector3<f64>;
