@@ -327,7 +327,7 @@
     const S = {
       t: 0, playing: false, speed: 1, ghosts: !!D.ghost, drift: !!D.ghost, byCheck: true,
       pairs: true, leader: true, box: true, obst: true, homes: true, charts: true,
-      yaw: -2.3, pitch: 0.42, dist: size * 1.5,
+      yaw: 1.9, pitch: 0.32, dist: size * 1.1,
       target: [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, Math.max(0, (lo[2] + hi[2]) / 2)],
       selected: -1, mvp: null, w: 1, h: 1,
     };
@@ -560,7 +560,7 @@
     const panels = [
       { title: "altitude max (m)", series: [[C.altitude_max_m, "#7fd1ff"]], limits: [[L.altitude_m, "#ff5050"], [L.nav_altitude_m, "#888", true]] },
       { title: "horizontal speed max (m/s)", series: [[C.speed_xy_max_mps, "#b18cff"]], limits: [[L.speed_xy_mps, "#ff5050"]] },
-      { title: "vertical speed: climb ↑ / descent ↓ max (m/s)", series: [[C.climb_max_mps, "#5fe0ff"], [C.descent_max_mps.map((x) => (x === null ? null : -x)), "#6f8dff"]], limits: [[L.climb_mps, "#ff5050"], [L.descent_mps === null ? null : -L.descent_mps, "#ff5050"]] },
+      { title: "vertical speed max ↑ / ↓ (m/s)", series: [[C.climb_max_mps, "#5fe0ff"], [C.descent_max_mps.map((x) => (x === null ? null : -x)), "#6f8dff"]], limits: [[L.climb_mps, "#ff5050"], [L.descent_mps === null ? null : -L.descent_mps, "#ff5050"]] },
       { title: H.kind === "run" ? "closest pair (m), R_s" : "closest pair (m)", series: [[C.closest_m, "#7dff9a"]], limits: [[L.min_distance_m, "#ff5050"]], low: true },
     ];
     if (D.ghost) panels.push({ title: H.kind === "run" ? "formation error max / RMS (m)" : "drift max / RMS (m)", series: [[C.drift_max_m, "#ffd27a"], [C.drift_rms_m, "#c9a35a"]], limits: [[L.drift_m, "#ff5050"]] });
@@ -612,7 +612,7 @@
           g.strokeStyle = colour; g.setLineDash(dashed ? [4 * dpr, 4 * dpr] : [6 * dpr, 3 * dpr]);
           g.beginPath(); g.moveTo(left, P.y(l)); g.lineTo(w - right, P.y(l)); g.stroke();
           g.setLineDash([]);
-          g.fillStyle = colour; g.fillText(`limit ${l}`, w - right - 70 * dpr, P.y(l) - 2 * dpr);
+          g.fillStyle = colour; g.fillText(`limit ${l}`, left + 4 * dpr, P.y(l) + 11 * dpr);
         }
       });
     }
@@ -628,7 +628,9 @@
         g.strokeStyle = "#ffffffb0"; g.lineWidth = G.dpr;
         g.beginPath(); g.moveTo(X, pi * G.ph + G.top); g.lineTo(X, (pi + 1) * G.ph - G.bottom); g.stroke();
         const vals = P.series.map(([s]) => s[k]).filter((x) => x !== null).map((x) => x.toFixed(2));
-        g.fillStyle = "#ffffff"; g.fillText(vals.join(" / "), G.w - G.right - 130 * G.dpr, pi * G.ph + G.top - 3 * G.dpr);
+        g.fillStyle = "#ffffff"; g.textAlign = "right";
+        g.fillText(vals.join(" / "), G.w - G.right, pi * G.ph + G.top - 3 * G.dpr);
+        g.textAlign = "left";
       });
     }
 
@@ -799,6 +801,13 @@
     }
     function resize() { layoutCharts(); drawMarks(); render(); }
     window.addEventListener("resize", resize);
+    // Deep links: #t=175&yaw=1.9&pitch=0.3&dist=120 (seconds, radians, metres).
+    for (const [key, value] of new URLSearchParams(location.hash.slice(1))) {
+      const v = parseFloat(value);
+      if (!Number.isFinite(v)) continue;
+      if (key === "t") S.t = Math.max(0, Math.min(duration, v));
+      if (key === "yaw" || key === "pitch" || key === "dist") S[key] = v;
+    }
     resize();
 
     // ---------------------------------------------------------- test and tool API

@@ -98,8 +98,9 @@ pub struct ChartLimits {
     pub drift_m: Option<f64>,
 }
 
-/// Swarm-wide series per frame, over live drones (NaN where nothing is measured: no
-/// live drone, fewer than two eligible for the distance, no ghosts for the drift).
+/// Swarm-wide series per frame over every drone, as the safety check counts them (the
+/// drift: over live drones), NaN where nothing is measured (fewer than two drones
+/// eligible for the distance, no ghosts for the drift).
 #[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
 pub struct Charts {
     /// Highest altitude, m.
@@ -279,10 +280,8 @@ impl Builder {
             if m.is_nan() || x > m { x } else { m }
         };
         let mut bits_of = vec![0u8; kin.len()];
+        // Lost drones too, as the safety check counts them: a falling drone is a hazard.
         for (i, k) in kin.iter().enumerate() {
-            if !alive[i] {
-                continue;
-            }
             let vxy = (k.v.x * k.v.x + k.v.y * k.v.y).sqrt();
             let a = k.a.norm();
             alt = nan_max(alt, k.p.z);
@@ -311,7 +310,7 @@ impl Builder {
         self.points.clear();
         self.points.extend(kin.iter().map(|k| k.p));
         let pts = &self.points;
-        let eligible = |i: usize| alive[i] && pts[i].z >= l.nav_altitude;
+        let eligible = |i: usize| pts[i].z >= l.nav_altitude;
         let count = (0..pts.len()).filter(|&i| eligible(i)).count();
         let mut closest = f32::NAN;
         if count >= 2 {
