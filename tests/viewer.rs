@@ -1,0 +1,683 @@
+//! Contract of `swarmshow view` (docs/viewer.md):
+//!
+//! - the data embedded in a page decodes back to the scene's samples within half a
+//!   quantisation step (positions, ghosts) and exactly (colours), for a designed show,
+//!   a flown show with a crash (its loss event and violations included) and the paper
+//!   scenario's run (slots, leader path, obstacles);
+//! - a real headless Chromium (driven through chromedriver's WebDriver HTTP API, the
+//!   page loaded as a file:// URL with no network) reports the scene's drone and frame
+//!   counts, decodes the same positions within the step, logs no JavaScript error to
+//!   the browser console, and after seeking to a time the screenshot's pixel at a
+//!   drone's screen position is that drone's LED colour then; the screenshot is not
+//!   blank. Without /usr/bin/chromium and /usr/bin/chromedriver the browser test prints
+//!   "browser test not run: …" and passes (`.ci/run` installs both).
+//!
+//! Every test has its own temp dir; the browser test has a watchdog that kills
+//! chromedriver and every process under it by PID, and leaves nothing behind.
+//! `SWARMSHOW_WRITE_SCREENSHOT=1` also writes the screenshot to docs/img/viewer.png.
+//! `cargo test --release --test viewer -- --ignored --nocapture` measures page sizes
+//! and frame rates for 100, 1,000 and 10,000 drones (docs/viewer.md).
+
+mod common;
+
+use std::io::{Read, Write};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::{TempDir, repo};
+use serde_json::{Value, json};
+use swarmshow::faults::Fault;
+use swarmshow::run::run_in_process;
+use swarmshow::show::check::ShowFrames;
+use swarmshow::show::fly::load_scenario;
+use swarmshow::transport::Layout;
+use swarmshow::view::encode::{self, Decoded};
+use swarmshow::view::scene::{Scene, SceneKind};
+use swarmshow::view::{page, scene_of};
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
+
+/// f32 storage of the scene: 2⁻²⁴ relative, ≤ 8 µm within 130 m of the origin.
+const F32_SLACK_M: f64 = 2e-5;
+
+fn decoded(scene: &Scene) -> Decoded {
+    let (html, stats) = page::render(scene).expect("page");
+    assert_eq!(stats.page_bytes, html.len());
+    let blob = page::blob_of_page(&html).expect("blob");
+    encode::decode(&blob).expect("decodes")
+}
+
+/// Every decoded position (and ghost) within half a step of the scene's, every colour equal.
+fn assert_round_trip(scene: &Scene, d: &Decoded) {
+    assert_eq!(d.drones, scene.drones());
+    assert_eq!(d.frames, scene.times.len());
+    let q = d.quantiser;
+    let check = |what: &str, got: &[Vec<[f64; 3]>], want: &[Vec<[f32; 3]>]| {
+        for (k, (g, w)) in got.iter().zip(want).enumerate() {
+            for (i, (g, w)) in g.iter().zip(w).enumerate() {
+                for c in 0..3 {
+                    let err = (g[c] - w[c] as f64).abs();
+                    assert!(
+                        err <= q.step[c] / 2.0 + 1e-9,
+                        "{what} of drone {i} at frame {k}, axis {c}: {} decoded as {}, step {}",
+                        w[c],
+                        g[c],
+                        q.step[c]
+                    );
+                }
+            }
+        }
+    };
+    check("position", &d.positions, &scene.positions);
+    match (&d.ghosts, &scene.ghosts) {
+        (Some(g), Some(w)) => check("ghost", g, w),
+        (None, None) => {}
+        _ => panic!("ghosts present on one side only"),
+    }
+    assert_eq!(d.colours, scene.colours);
+}
+
+#[test]
+fn a_designed_show_decodes_to_its_trajectories_within_the_step() {
+    let path = repo().join("config/shows/small.toml");
+    let scene = scene_of(&path, 10.0).expect("scene");
+    assert_eq!(scene.kind, SceneKind::Designed);
+    let d = decoded(&scene);
+    assert_round_trip(&scene, &d);
+    // Against the show itself (f64), not only the scene's f32 copy.
+    let loaded = swarmshow::show::files::load(&path, &mut |_, _| {}).expect("show");
+    let mut kin = vec![Default::default(); loaded.show.drones()];
+    for (k, &t) in scene.times.iter().enumerate() {
+        loaded.show.fill(t, &mut kin);
+        for (i, p) in kin.iter().enumerate() {
+            for c in 0..3 {
+                let err = (d.positions[k][i][c] - p.p[c]).abs();
+                assert!(
+                    err <= d.quantiser.step[c] / 2.0 + F32_SLACK_M,
+                    "drone {i} t {t}"
+                );
+            }
+            assert_eq!(d.colours[k][i], loaded.show.colour(i, t));
+        }
+    }
+    assert!(d.quantiser.max_error_m() < 1e-3, "{:?}", d.quantiser);
+}
+
+#[test]
+fn a_flown_show_with_a_crash_shows_the_loss_the_ghosts_and_the_violations() {
+    let tmp = TempDir::new("view-crash");
+    let mut s = load_scenario(&repo().join("config/shows/small_calm.toml"))
+        .expect("scenario")
+        .0;
+    s.faults.push(Fault::Crash {
+        drone: 5,
+        tick: 15_000,
+    });
+    s.validate().expect("valid");
+    run_in_process(&s, None, Layout::Sequential, &tmp.0, false).expect("flight");
+    let scene = scene_of(&tmp.0, 10.0).expect("scene");
+    assert_eq!(scene.kind, SceneKind::Flown);
+    assert!(scene.ghosts.is_some());
+    let lost = scene.lost_s[5].expect("drone 5 is lost");
+    assert!((lost - 30.0).abs() < 0.01, "lost at {lost}");
+    assert!(scene.events.iter().any(|e| e.kind == "drone_lost"));
+    for (k, &t) in scene.times.iter().enumerate() {
+        if t > lost + 0.05 {
+            assert_eq!(scene.colours[k][5], [0, 0, 0], "drone 5 lit at {t}");
+        }
+    }
+    // The falling drone passes its neighbours: the check lists it, and the frames flag it.
+    assert!(!scene.violations.is_empty());
+    assert!(
+        scene
+            .flags
+            .iter()
+            .any(|f| f.1 == 5 && f.2 & swarmshow::view::scene::bits::DESCENT != 0)
+    );
+    assert!(scene.charts.drift_max_m.iter().any(|x| x.is_finite()));
+    let d = decoded(&scene);
+    assert_round_trip(&scene, &d);
+    let path = tmp.0.join("view.html");
+    let stats = page::write(&scene, &path).expect("write");
+    assert_eq!(
+        std::fs::metadata(&path).expect("page").len() as usize,
+        stats.page_bytes
+    );
+    assert!(!swarmshow::log::partial_path(&path).exists());
+}
+
+#[test]
+fn the_paper_run_shows_slots_leader_path_and_obstacles() {
+    let tmp = TempDir::new("view-paper");
+    let s = swarmshow::config::Scenario::load(&repo().join("config/paper.toml")).expect("paper");
+    run_in_process(&s, None, Layout::Sequential, &tmp.0, false).expect("flight");
+    let scene = scene_of(&tmp.0, 10.0).expect("scene");
+    assert_eq!(scene.kind, SceneKind::Run);
+    assert_eq!(scene.drones(), 3);
+    assert!(scene.ghosts.is_some(), "slots");
+    assert!(scene.leader.len() > 100);
+    assert_eq!(scene.obstacles.len(), s.obstacles.len());
+    assert!(!scene.obstacles.is_empty());
+    assert!(scene.airspace.is_some());
+    assert_round_trip(&scene, &decoded(&scene));
+}
+
+#[test]
+fn bad_input_is_refused_with_the_path() {
+    let e = scene_of(Path::new("no/such/show.toml"), 10.0).expect_err("missing");
+    assert!(e.is_bad_input());
+    assert!(e.to_string().contains("no/such/show.toml"), "{e}");
+    let e = scene_of(&repo().join("config/shows/small.toml"), -1.0).expect_err("fps");
+    assert!(e.to_string().contains("--fps"), "{e}");
+    let tmp = TempDir::new("view-empty");
+    std::fs::create_dir_all(&tmp.0).expect("dir");
+    let e = scene_of(&tmp.0, 10.0).expect_err("empty dir");
+    assert!(e.to_string().contains("scenario.toml"), "{e}");
+}
+
+// ------------------------------------------------------------------- the browser
+
+/// A minimal blocking HTTP/1.1 client for chromedriver on 127.0.0.1.
+fn http(port: u16, method: &str, path: &str, body: Option<&Value>) -> Result<Value, String> {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).map_err(|e| e.to_string())?;
+    s.set_read_timeout(Some(Duration::from_secs(300)))
+        .map_err(|e| e.to_string())?;
+    let body = body.map(|b| b.to_string()).unwrap_or_default();
+    let req = format!(
+        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Type: application/json\r\n\
+         Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    );
+    s.write_all(req.as_bytes()).map_err(|e| e.to_string())?;
+    // chromedriver keeps the connection open whatever the request says: read the
+    // header, then Content-Length bytes.
+    let mut raw = Vec::new();
+    let mut chunk = [0u8; 65536];
+    let split = loop {
+        if let Some(p) = raw.windows(4).position(|w| w == b"\r\n\r\n") {
+            break p;
+        }
+        let got = s.read(&mut chunk).map_err(|e| e.to_string())?;
+        if got == 0 {
+            return Err("connection closed before the HTTP header".into());
+        }
+        raw.extend_from_slice(&chunk[..got]);
+    };
+    let head = String::from_utf8_lossy(&raw[..split]).to_lowercase();
+    let len: usize = head
+        .lines()
+        .find_map(|l| l.strip_prefix("content-length:"))
+        .and_then(|v| v.trim().parse().ok())
+        .ok_or_else(|| format!("no Content-Length in {head}"))?;
+    while raw.len() < split + 4 + len {
+        let got = s.read(&mut chunk).map_err(|e| e.to_string())?;
+        if got == 0 {
+            return Err("connection closed inside the HTTP body".into());
+        }
+        raw.extend_from_slice(&chunk[..got]);
+    }
+    let payload = &raw[split + 4..split + 4 + len];
+    let v: Value = serde_json::from_slice(payload).map_err(|e| format!("{e}: {head}"))?;
+    if v["value"]["error"].is_string() {
+        return Err(format!("{method} {path}: {}", v["value"]));
+    }
+    Ok(v)
+}
+
+/// PIDs of `root` and every process below it (from /proc).
+fn tree(root: i32) -> Vec<i32> {
+    let mut parent = Vec::new();
+    if let Ok(dir) = std::fs::read_dir("/proc") {
+        for e in dir.flatten() {
+            let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) else {
+                continue;
+            };
+            if let Ok(stat) = std::fs::read_to_string(e.path().join("stat"))
+                && let Some(rest) = stat.rsplit(')').next()
+                && let Some(pp) = rest.split_whitespace().nth(1)
+                && let Ok(pp) = pp.parse::<i32>()
+            {
+                parent.push((pid, pp));
+            }
+        }
+    }
+    let mut out = vec![root];
+    let mut k = 0;
+    while k < out.len() {
+        let p = out[k];
+        out.extend(parent.iter().filter(|x| x.1 == p).map(|x| x.0));
+        k += 1;
+    }
+    out
+}
+
+fn kill_tree(root: i32) {
+    for p in tree(root).into_iter().rev() {
+        // SAFETY: kill(2) on chromedriver, started by this test, and its descendants.
+        unsafe {
+            libc::kill(p, libc::SIGKILL);
+        }
+    }
+}
+
+/// chromedriver with one headless Chromium session; killed (with everything under it)
+/// when dropped or when the watchdog fires.
+struct Browser {
+    driver: Child,
+    port: u16,
+    session: String,
+    stop: std::sync::mpsc::Sender<()>,
+    _profile: TempDir,
+}
+
+impl Browser {
+    fn start(tag: &str, deadline: Duration) -> Result<Self, String> {
+        let profile = TempDir::new(&format!("chromium-{tag}"));
+        std::fs::create_dir_all(&profile.0).map_err(|e| e.to_string())?;
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .map_err(|e| e.to_string())?
+            .port();
+        let driver = Command::new(CHROMEDRIVER)
+            .arg(format!("--port={port}"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .map_err(|e| format!("{CHROMEDRIVER}: {e}"))?;
+        let pid = driver.id() as i32;
+        let (stop, rx) = std::sync::mpsc::channel::<()>();
+        std::thread::spawn(move || {
+            if let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = rx.recv_timeout(deadline) {
+                eprintln!("watchdog: browser still running after {deadline:?}; killing it");
+                kill_tree(pid);
+            }
+        });
+        let mut b = Self {
+            driver,
+            port,
+            session: String::new(),
+            stop,
+            _profile: profile,
+        };
+        let t0 = Instant::now();
+        while let Err(e) = http(port, "GET", "/status", None) {
+            if t0.elapsed() > Duration::from_secs(20) {
+                return Err(format!("chromedriver did not answer in 20 s: {e}"));
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let args = [
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--disable-dev-shm-usage",
+            "--window-size=1400,900",
+            "--force-device-scale-factor=1",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([format!("--user-data-dir={}", b._profile.0.display())])
+        .collect::<Vec<_>>();
+        let caps = json!({"capabilities": {"alwaysMatch": {
+            "browserName": "chrome",
+            "goog:chromeOptions": {"binary": CHROMIUM, "args": args},
+            "goog:loggingPrefs": {"browser": "ALL"},
+        }}});
+        let v = http(port, "POST", "/session", Some(&caps))?;
+        b.session = v["value"]["sessionId"]
+            .as_str()
+            .ok_or("no session id")?
+            .to_string();
+        b.post("timeouts", &json!({"script": 240_000, "pageLoad": 240_000}))?;
+        Ok(b)
+    }
+
+    fn post(&self, what: &str, body: &Value) -> Result<Value, String> {
+        let path = format!("/session/{}/{what}", self.session);
+        Ok(http(self.port, "POST", &path, Some(body))?["value"].take())
+    }
+
+    fn open(&self, page: &Path) -> Result<(), String> {
+        self.post(
+            "url",
+            &json!({ "url": format!("file://{}", page.display()) }),
+        )?;
+        let t0 = Instant::now();
+        loop {
+            let s = self.js("return [window.swarmView && window.swarmView.ready, window.swarmView && window.swarmView.error]")?;
+            if s[0] == json!(true) {
+                return Ok(());
+            }
+            if s[1].is_string() {
+                return Err(format!("page error: {}", s[1]));
+            }
+            if t0.elapsed() > Duration::from_secs(240) {
+                return Err("page not ready after 240 s".into());
+            }
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+
+    fn js(&self, script: &str) -> Result<Value, String> {
+        self.post("execute/sync", &json!({"script": script, "args": []}))
+    }
+
+    fn js_async(&self, script: &str) -> Result<Value, String> {
+        self.post("execute/async", &json!({"script": script, "args": []}))
+    }
+
+    /// Console entries of the browser (read from the browser, not from the page).
+    fn console(&self) -> Result<Vec<Value>, String> {
+        Ok(self
+            .post("se/log", &json!({"type": "browser"}))?
+            .as_array()
+            .cloned()
+            .unwrap_or_default())
+    }
+
+    fn screenshot(&self) -> Result<Vec<u8>, String> {
+        let path = format!("/session/{}/screenshot", self.session);
+        let v = http(self.port, "GET", &path, None)?;
+        encode::unbase64(v["value"].as_str().ok_or("no screenshot")?).map_err(|e| e.to_string())
+    }
+}
+
+impl Drop for Browser {
+    fn drop(&mut self) {
+        if !self.session.is_empty() {
+            let _ = http(
+                self.port,
+                "DELETE",
+                &format!("/session/{}", self.session),
+                None,
+            );
+        }
+        let _ = self.stop.send(());
+        kill_tree(self.driver.id() as i32);
+        let _ = self.driver.wait();
+    }
+}
+
+/// Why the browser test cannot run here, if it cannot.
+fn no_browser() -> Option<String> {
+    [CHROMIUM, CHROMEDRIVER]
+        .iter()
+        .find(|p| !Path::new(p).exists())
+        .map(|p| format!("{p} is missing (apt-get install chromium chromium-driver)"))
+}
+
+/// RGBA pixels of a PNG.
+fn pixels(png_bytes: &[u8]) -> (u32, u32, Vec<u8>) {
+    let mut dec = png::Decoder::new(std::io::Cursor::new(png_bytes));
+    dec.set_transformations(png::Transformations::EXPAND | png::Transformations::ALPHA);
+    let mut r = dec.read_info().expect("png header");
+    let mut buf = vec![0; r.output_buffer_size().expect("size")];
+    let info = r.next_frame(&mut buf).expect("png frame");
+    let px = info.width as usize * info.height as usize;
+    let ch = buf.len() / px.max(1);
+    let rgba = buf
+        .chunks_exact(ch)
+        .flat_map(|p| [p[0], p[1], p[2], *p.get(3).unwrap_or(&255)])
+        .collect();
+    (info.width, info.height, rgba)
+}
+
+#[test]
+fn the_page_plays_in_headless_chromium() {
+    if let Some(why) = no_browser() {
+        println!("browser test not run: {why}");
+        return;
+    }
+    let tmp = TempDir::new("view-browser");
+    std::fs::create_dir_all(&tmp.0).expect("dir");
+    let scene = scene_of(&repo().join("config/shows/example.toml"), 10.0).expect("scene");
+    let page_path = tmp.0.join("example.html");
+    page::write(&scene, &page_path).expect("write");
+    let rust = decoded(&scene);
+    let b = Browser::start("view", Duration::from_secs(420)).expect("browser");
+    b.open(&page_path).expect("page loads");
+
+    let info = b.js("return swarmView.info()").expect("info");
+    assert_eq!(info["drones"], json!(scene.drones()));
+    assert_eq!(info["frames"], json!(scene.times.len()));
+
+    // The page's decoder against Rust's, and against the scene within the step.
+    let q = rust.quantiser;
+    for &(i, k) in &[
+        (0usize, 0usize),
+        (17, 400),
+        (42, 1100),
+        (99, scene.times.len() - 1),
+    ] {
+        let s = b
+            .js(&format!("return swarmView.sample({i}, {k})"))
+            .expect("sample");
+        for c in 0..3 {
+            let got = s["p"][c].as_f64().expect("number");
+            assert!(
+                (got - rust.positions[k][i][c]).abs() < 1e-6,
+                "drone {i} frame {k}"
+            );
+            assert!(
+                (got - scene.positions[k][i][c] as f64).abs() <= q.step[c] / 2.0 + 1e-6,
+                "drone {i} frame {k}: page {got}, scene {}",
+                scene.positions[k][i][c]
+            );
+        }
+        assert_eq!(s["rgb"], json!(scene.colours[k][i]), "drone {i} frame {k}");
+    }
+
+    // Seek into the hold of "SWARM" and find the drone nearest the camera that is lit
+    // and on screen: nothing can cover its centre.
+    let t = 175.0;
+    let k = scene.times.iter().position(|&x| x >= t).expect("frame");
+    assert!((scene.times[k] - t).abs() < 1e-9);
+    let probe = b
+        .js(&format!(
+            "swarmView.seek({t}); const out = []; for (let i = 0; i < {n}; i++) out.push(swarmView.project(i)); return out;",
+            n = scene.drones()
+        ))
+        .expect("project");
+    let lit = |i: usize| scene.colours[k][i].iter().copied().max().unwrap_or(0) > 80;
+    let (i, p) = probe
+        .as_array()
+        .expect("array")
+        .iter()
+        .enumerate()
+        .filter(|(i, p)| {
+            let (x, y) = (
+                p["x"].as_f64().unwrap_or(-1.0),
+                p["y"].as_f64().unwrap_or(-1.0),
+            );
+            lit(*i) && p["visible"] == json!(true) && x > 20.0 && y > 60.0 && x < 950.0 && y < 800.0
+        })
+        .min_by(|a, b| {
+            a.1["depth"]
+                .as_f64()
+                .unwrap_or(f64::MAX)
+                .total_cmp(&b.1["depth"].as_f64().unwrap_or(f64::MAX))
+        })
+        .expect("a lit drone on screen");
+    // Two animation frames so the seek is on screen before the screenshot.
+    b.js_async("const done = arguments[arguments.length - 1]; requestAnimationFrame(() => requestAnimationFrame(() => done(true)));")
+        .expect("frames");
+    let shot = b.screenshot().expect("screenshot");
+    let (w, h, rgba) = pixels(&shot);
+    let (x, y) = (
+        p["x"].as_f64().expect("x").round() as u32,
+        p["y"].as_f64().expect("y").round() as u32,
+    );
+    assert!(x < w && y < h, "({x}, {y}) outside {w} × {h}");
+    let at = |x: u32, y: u32| {
+        let o = 4 * (y as usize * w as usize + x as usize);
+        [rgba[o], rgba[o + 1], rgba[o + 2]]
+    };
+    let want = scene.colours[k][i];
+    let got = at(x, y);
+    let close = got
+        .iter()
+        .zip(&want)
+        .all(|(&g, &w)| (g as i32 - w as i32).abs() <= 16);
+    assert!(
+        close,
+        "{} at t = {t} s: LED {want:?}, screen ({x}, {y}) shows {got:?}",
+        scene.names[i]
+    );
+    println!(
+        "{} at t = {t} s: LED {want:?}, screen ({x}, {y}) shows {got:?}",
+        scene.names[i]
+    );
+    // Not blank: many colours, and the drones' pixels are not the background.
+    let mut distinct: Vec<u32> = rgba
+        .chunks_exact(4)
+        .map(|p| (p[0] as u32) << 16 | (p[1] as u32) << 8 | p[2] as u32)
+        .collect();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert!(distinct.len() > 200, "{} colours only", distinct.len());
+
+    let errors: Vec<Value> = b
+        .console()
+        .expect("console")
+        .into_iter()
+        .filter(|e| e["level"] == json!("SEVERE"))
+        .collect();
+    assert!(errors.is_empty(), "console errors: {errors:?}");
+    let page_error = b.js("return swarmView.error").expect("error");
+    assert!(page_error.is_null(), "{page_error}");
+
+    if std::env::var_os("SWARMSHOW_WRITE_SCREENSHOT").is_some() {
+        let out = repo().join("docs/img/viewer.png");
+        std::fs::create_dir_all(out.parent().expect("dir")).expect("docs/img");
+        let tmp_png = out.with_extension("png.partial");
+        std::fs::write(&tmp_png, &shot).expect("write png");
+        std::fs::rename(&tmp_png, &out).expect("rename png");
+        println!("screenshot written to {}", out.display());
+    }
+}
+
+/// The benchmark show for the frame-rate measurement: home grid → grid at 30 m → the
+/// grid turned by 45° in rainbow colours → landing, each formation held 2 minutes.
+fn bench_storyboard(n: usize) -> String {
+    let mut rows = (n as f64).sqrt().floor() as usize;
+    while rows > 1 && !n.is_multiple_of(rows) {
+        rows -= 1;
+    }
+    let cols = n / rows;
+    format!(
+        r#"name = "view-bench-{n}"
+[limits]
+max_altitude_m = 400.0
+[home]
+rows = {rows}
+cols = {cols}
+spacing_m = 4.5
+[takeoff]
+altitude_m = 6.0
+[[steps]]
+kind = "formation"
+name = "grid"
+hold_s = 120.0
+colour = {{ gradient = {{ axis = "x", from = [0, 40, 255], to = [0, 255, 200] }} }}
+[[steps.parts]]
+shape = "grid"
+rows = {rows}
+cols = {cols}
+spacing_m = 4.5
+plane = "xy"
+center = [0.0, 0.0, 30.0]
+[[steps]]
+kind = "formation"
+name = "turned grid"
+hold_s = 120.0
+colour = "rainbow"
+[[steps.parts]]
+shape = "grid"
+rows = {rows}
+cols = {cols}
+spacing_m = 5.0
+plane = "xy"
+yaw_deg = 45.0
+center = [0.0, 0.0, 40.0]
+"#
+    )
+}
+
+#[test]
+#[ignore = "measurement: cargo test --release --test viewer -- --ignored --nocapture"]
+fn measure_page_sizes_and_frame_rates() {
+    if let Some(why) = no_browser() {
+        println!("browser test not run: {why}");
+        return;
+    }
+    let tmp = TempDir::new("view-bench");
+    std::fs::create_dir_all(&tmp.0).expect("dir");
+    let sizes: Vec<usize> = std::env::var("SWARMSHOW_VIEW_BENCH")
+        .ok()
+        .map(|s| s.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![100, 1000, 10_000]);
+    println!(
+        "{:>7} {:>9} {:>8} {:>10} {:>10} {:>10} {:>9} {:>8} {:>10} {:>10}",
+        "drones",
+        "show (s)",
+        "frames",
+        "raw MB",
+        "page MB",
+        "write s",
+        "decode s",
+        "fps",
+        "median ms",
+        "step mm"
+    );
+    for n in sizes {
+        let story = tmp.0.join(format!("bench-{n}.toml"));
+        std::fs::write(&story, bench_storyboard(n)).expect("storyboard");
+        let page_path = tmp.0.join(format!("bench-{n}.html"));
+        let t0 = Instant::now();
+        let scene = scene_of(&story, 10.0).expect("scene");
+        let stats = page::write(&scene, &page_path).expect("page");
+        let write_s = t0.elapsed().as_secs_f64();
+        let duration = scene.times.last().copied().unwrap_or(0.0);
+        drop(scene);
+        let b = Browser::start(&format!("bench{n}"), Duration::from_secs(600)).expect("browser");
+        b.open(&page_path).expect("page loads");
+        let decode_ms = b.js("return swarmView.decodeMs").expect("decode");
+        // Play 8 s of wall time at 4× from the first transition (moving drones).
+        let fps = b
+            .js_async("const done = arguments[arguments.length - 1]; swarmView.measureFps(8, 4, 3).then(done);")
+            .expect("fps");
+        let errors: Vec<Value> = b
+            .console()
+            .expect("console")
+            .into_iter()
+            .filter(|e| e["level"] == json!("SEVERE"))
+            .collect();
+        assert!(errors.is_empty(), "console errors: {errors:?}");
+        println!(
+            "{:>7} {:>9.1} {:>8} {:>10.2} {:>10.2} {:>10.2} {:>9.2} {:>8.1} {:>10.1} {:>10.3}",
+            n,
+            duration,
+            stats.frames,
+            stats.raw_bytes as f64 / 1e6,
+            stats.page_bytes as f64 / 1e6,
+            write_s,
+            decode_ms.as_f64().unwrap_or(f64::NAN) / 1000.0,
+            fps["fps"].as_f64().unwrap_or(f64::NAN),
+            fps["median_frame_ms"].as_f64().unwrap_or(f64::NAN),
+            stats.max_error_m * 2e3,
+        );
+        drop(b);
+        let _ = std::fs::remove_file(&page_path);
+    }
+    let _ = PathBuf::new();
+}
