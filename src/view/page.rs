@@ -74,7 +74,7 @@ pub fn write(scene: &Scene, out: &Path) -> Result<PageStats> {
     Ok(stats)
 }
 
-/// The embedded blob of a page written by [`write`], inflated (for tests and tools).
+/// The embedded blob of a page written by [`write()`], inflated (for tests and tools).
 pub fn blob_of_page(html: &str) -> Result<Vec<u8>> {
     let start = html
         .find("id=\"swarm-data\"")
