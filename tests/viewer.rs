@@ -281,8 +281,11 @@ impl Browser {
             .and_then(|l| l.local_addr())
             .map_err(|e| e.to_string())?
             .port();
+        // Chromium's scratch directories go into the profile's temp dir too, so
+        // nothing is left in /tmp whatever happens to the browser.
         let driver = Command::new(CHROMEDRIVER)
             .arg(format!("--port={port}"))
+            .env("TMPDIR", &profile.0)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
