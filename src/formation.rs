@@ -246,41 +246,33 @@ pub fn sparse_min_eigenvalue(rows: &[(f64, Vec<(usize, f64)>)]) -> f64 {
 /// feel only a weak, mostly cancelling repulsion in the paper's configuration.
 pub const GENERATED_SPACING_M: f64 = 2.5;
 
-/// Most drones in one horizontal layer of a generated formation (32 × 32); bigger
-/// swarms stack layers.
-pub const GENERATED_LAYER_MAX: usize = 1024;
-
 /// A generated formation of `n` drones for scenarios that do not list their drones:
 ///
 /// - slots on a horizontal square grid of `cols = ⌈√n⌉` columns, `spacing` metres
 ///   apart, centred on the leader; row 0 flies in front (+x), columns spread along y.
-///   Beyond [`GENERATED_LAYER_MAX`] drones the grid is 32 × 32 and layers of it stack
-///   upward, `spacing` apart, so 10,000 drones make a block of 80 × 80 × 25 m;
-/// - the communication graph joins each drone to its k nearest (k = 4 in one layer:
-///   beside, in front, behind; k = 6 with layers: also above and below), weights 1,
-///   ties by id ([`k_nearest_edges`]);
-/// - the front row of every layer is pinned (b_i = 1); every other drone learns the
-///   leader's path through its neighbours.
+///   Every size has the same density (10,000 drones make a 250 m square), so the work
+///   per drone — neighbours within R_d, graph degree — does not change with N;
+/// - the communication graph joins each drone to its 4 nearest (beside, in front,
+///   behind; ties by id, [`k_nearest_edges`]), weights 1;
+/// - the front row is pinned (b_i = 1); every other drone learns the leader's path
+///   through its neighbours.
 ///
 /// Returns the drones (in id order, starting in their slots) and the graph.
 pub fn grid_formation(n: usize, spacing: f64) -> (Vec<DroneSpec>, GraphConfig) {
-    let per_layer = n.clamp(1, GENERATED_LAYER_MAX);
-    let layers = n.div_ceil(per_layer).max(1);
-    let cols = (per_layer as f64).sqrt().ceil().max(1.0) as usize;
-    let rows = per_layer.div_ceil(cols);
+    let cols = (n as f64).sqrt().ceil().max(1.0) as usize;
+    let rows = n.div_ceil(cols);
     let centre_r = (rows as f64 - 1.0) / 2.0;
     let centre_c = (cols as f64 - 1.0) / 2.0;
     let mut drones = Vec::with_capacity(n);
     let mut slots = Vec::with_capacity(n);
     let mut pinning = Vec::with_capacity(n);
     for i in 0..n {
-        let (layer, k) = (i / per_layer, i % per_layer);
-        let (r, c) = (k / cols, k % cols);
+        let (r, c) = (i / cols, i % cols);
         // The slot is P_0 − Δ, so Δ is minus the slot's position relative to the leader.
         let slot = Vec3::new(
             (centre_r - r as f64) * spacing,
             (c as f64 - centre_c) * spacing,
-            layer as f64 * spacing,
+            0.0,
         );
         drones.push(DroneSpec {
             offset: [-slot.x, -slot.y, -slot.z],
@@ -289,13 +281,15 @@ pub fn grid_formation(n: usize, spacing: f64) -> (Vec<DroneSpec>, GraphConfig) {
         slots.push(slot);
         pinning.push(if r == 0 { 1.0 } else { 0.0 });
     }
-    let k = if layers > 1 { 6 } else { 4 };
-    let edges = k_nearest_edges(&slots, k)
+    let edges = k_nearest_edges(&slots, GENERATED_NEAREST)
         .into_iter()
         .map(|(a, b)| Edge { a, b, weight: 1.0 })
         .collect();
     (drones, GraphConfig { edges, pinning })
 }
+
+/// Neighbours each drone of a generated formation is joined to.
+pub const GENERATED_NEAREST: usize = 4;
 
 /// Undirected edges joining every drone to its `k` nearest (ties by id), each pair
 /// once, in (a, b) order with a < b.
@@ -442,12 +436,16 @@ mod tests {
                 (0..n).all(|i| graph.neighbours(i).len() <= crate::msg::MAX_NEIGHBOURS),
                 "n = {n}"
             );
-            // Interior drones of a layer talk to exactly their 4 grid neighbours (and
-            // the 2 above and below with layers).
+            // Interior drones talk to exactly their 4 grid neighbours.
             if n >= 64 {
-                let mid = n.min(GENERATED_LAYER_MAX) / 2 + 3;
-                let want = if n > GENERATED_LAYER_MAX { 6 } else { 4 };
-                assert!(graph.neighbours(mid).len() >= want, "n = {n}");
+                let cols = (n as f64).sqrt().ceil() as usize;
+                let mid = (cols / 2) * cols + cols / 2;
+                let ids: Vec<usize> = graph.neighbours(mid).iter().map(|&(j, _)| j).collect();
+                assert_eq!(
+                    ids,
+                    vec![mid - cols, mid - 1, mid + 1, mid + cols],
+                    "n = {n}"
+                );
             }
             for i in 0..n {
                 for j in 0..i {

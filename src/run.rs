@@ -549,13 +549,14 @@ impl Flight {
                 }),
             }
             self.hash.tick(k, self.plant.alive(), &states, &commands);
-            let new_events = self.metrics.update(
+            let new_events = self.metrics.update_with(
                 k,
                 &positions,
                 self.plant.alive(),
                 self.plant.present(),
                 &desired,
                 self.plant.obstacles(),
+                Some(self.plant.perception_grid()),
             );
             for e in new_events {
                 self.event(e)?;

@@ -100,6 +100,24 @@ impl FlightMetrics {
         desired: &[Vec3],
         obstacles: &[Cylinder],
     ) -> Vec<Event> {
+        self.update_with(tick, positions, alive, present, desired, obstacles, None)
+    }
+
+    /// [`FlightMetrics::update`], reusing `grid` when it holds exactly the present
+    /// bodies at `positions` with a radius at least the one this tick needs (the plant's
+    /// perception grid usually does: R_d ≥ the smallest separation): one grid rebuild a
+    /// tick instead of two.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update_with(
+        &mut self,
+        tick: u64,
+        positions: &[Vec3],
+        alive: &[bool],
+        present: &[bool],
+        desired: &[Vec3],
+        obstacles: &[Cylinder],
+        grid: Option<&SpatialGrid>,
+    ) -> Vec<Event> {
         let n = self.n.min(positions.len());
         let counts = |i: usize, j: usize| present[i] && present[j] && (alive[i] || alive[j]);
 
@@ -111,16 +129,22 @@ impl FlightMetrics {
             closest_pair_bound(&positions[..n], |i| present[i], counts)
                 .map_or(self.r_s, |d| d.max(self.r_s))
         };
-        self.grid.rebuild(&positions[..n], radius, |i| present[i]);
+        let grid = match grid {
+            Some(g) if g.radius() >= radius => g,
+            _ => {
+                self.grid.rebuild(&positions[..n], radius, |i| present[i]);
+                &self.grid
+            }
+        };
         // (distance, higher id, lower id) of this tick's closest pair: the all-pairs scan
         // keeps the first of equal minima in (higher, lower) order.
         let mut best: Option<(f64, u32, u32)> = None;
         let r_s = self.r_s;
         let pairs_now = &mut self.pairs_now;
         pairs_now.clear();
-        self.grid.for_each_pair(|a, b, d| {
+        grid.for_each_pair(|a, b, d| {
             let (lo, hi) = (a.min(b), a.max(b));
-            if !counts(lo as usize, hi as usize) {
+            if d > radius || !counts(lo as usize, hi as usize) {
                 return;
             }
             if best.is_none_or(|(bd, bh, bl)| d < bd || (d == bd && (hi, lo) < (bh, bl))) {
@@ -372,6 +396,9 @@ mod tests {
                 Cylinder { center: [1.1, -0.4], radius: 0.3, z_min: 0.0, z_max: 2.0 },
             ];
             let mut grid = FlightMetrics::new(n, obstacles.len(), r_s, 0);
+            // The same, reusing an outside grid of a larger radius when it is enough.
+            let mut shared = FlightMetrics::new(n, obstacles.len(), r_s, 0);
+            let mut outside = SpatialGrid::new();
             let mut all = AllPairs {
                 r_s,
                 min_separation: f64::INFINITY,
@@ -396,6 +423,12 @@ mod tests {
                 let desired = p.clone();
                 let got = grid.update(k as u64, &p, &alive, &present, &desired, &obstacles);
                 let want = all.update(k as u64, &p, &alive, &present, &obstacles);
+                outside.rebuild(&p, 2.0, |i| present[i]);
+                let via_outside = shared.update_with(
+                    k as u64, &p, &alive, &present, &desired, &obstacles, Some(&outside),
+                );
+                prop_assert_eq!(&via_outside, &want, "events via the outside grid at tick {}", k);
+                prop_assert_eq!(shared.min_separation.to_bits(), all.min_separation.to_bits());
                 prop_assert_eq!(got, want, "events at tick {}", k);
                 prop_assert_eq!(grid.min_separation.to_bits(), all.min_separation.to_bits());
                 if grid.min_separation.is_finite() {

@@ -122,6 +122,12 @@ impl Plant {
             .rebuild(&self.positions, self.r_d, |j| present[j]);
     }
 
+    /// The present bodies on a grid of radius R_d, as they are now (rebuilt whenever a
+    /// body moves or leaves the world).
+    pub fn perception_grid(&self) -> &SpatialGrid {
+        &self.perception
+    }
+
     /// The tick whose frames are next to be sent.
     pub fn tick(&self) -> u64 {
         self.tick
