@@ -299,7 +299,7 @@ impl Plant {
     /// The frames of the current tick for every live drone, in drone-id order, into
     /// `out`; built on `pool`'s workers when given (each frame depends on the plant
     /// only, so the result is the same). `out`'s frames are rewritten in place
-    /// ([`Plant::fill_frame`]): a warm buffer costs no allocation and no full-frame copy.
+    /// (see `fill_frame`): a warm buffer costs no allocation and no full-frame copy.
     pub fn frames_into(&self, out: &mut Vec<SensorFrame>, pool: Option<&rayon::ThreadPool>) {
         let live = self.alive.iter().filter(|a| **a).count();
         out.resize(live, SensorFrame::empty(self.tick, 0));
