@@ -244,3 +244,64 @@ fn a_log_beyond_its_budget_is_refused_with_the_log_every_that_fits() {
     assert!(log.len() <= 1_000_000, "log of {} bytes", log.len());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_benchmark_measures_each_in_process_run_in_its_own_child() {
+    let dir = common::scratch(&common::run_id("bench"));
+    let paper = common::repo().join("config/paper.toml");
+    let json = dir.join("bench.json");
+    let (code, err) = swarmshow(
+        &dir,
+        &[
+            "bench",
+            "--config",
+            paper.to_str().expect("utf-8"),
+            "--drones",
+            "16,200",
+            "--layouts",
+            "sequential,parallel",
+            "--ticks",
+            "20",
+            "--out",
+            dir.join("runs").to_str().expect("utf-8"),
+            "--json",
+            json.to_str().expect("utf-8"),
+        ],
+        None,
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let rows: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("bench.json")).expect("json");
+    let got: Vec<(String, u64)> = rows
+        .iter()
+        .map(|r| {
+            (
+                r["layout"].as_str().unwrap_or("").to_string(),
+                r["drones"].as_u64().unwrap_or(0),
+            )
+        })
+        .collect();
+    assert_eq!(
+        got,
+        vec![
+            ("sequential".to_string(), 16),
+            ("parallel".to_string(), 16),
+            ("sequential".to_string(), 200),
+            ("parallel".to_string(), 200),
+        ]
+    );
+    for r in &rows {
+        assert_eq!(r["ticks"].as_u64(), Some(20), "{r}");
+        // The child's own peak resident set, from wait4: a few MB, never the parent's.
+        let kb = r["plant_rss_kb"].as_u64().unwrap_or(0);
+        assert!((1_000..2_000_000).contains(&kb), "{r}");
+        let per = r["us_per_drone_tick"].as_f64().unwrap_or(0.0);
+        let per_tick = r["us_per_tick"].as_f64().unwrap_or(0.0);
+        let n = r["drones"].as_f64().unwrap_or(1.0);
+        assert!(
+            per > 0.0 && (per * n - per_tick).abs() <= 1e-6 * per_tick,
+            "{r}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
