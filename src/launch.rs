@@ -161,6 +161,7 @@ impl LaunchError {
             | LaunchError::Run(RunError::Transport(TransportError::PeerGone { .. })) => 3,
             LaunchError::Config(_)
             | LaunchError::Capacity(_)
+            | LaunchError::Iox(IoxError::Tuning { .. })
             | LaunchError::Invalid { .. }
             | LaunchError::Run(RunError::Invalid(_)) => 2,
             _ => 1,
@@ -279,7 +280,7 @@ fn fly_plant(opts: &PlantProcessOptions) -> Result<(Summary, PlantStats)> {
     let mut link = IoxPlantLink::create(
         &opts.run_id,
         Topology::of(&scenario),
-        WaitPolicy::plant().with_env(true),
+        WaitPolicy::plant().with_env(true)?,
         PlantTimeouts {
             startup: opts.startup_timeout,
             answer: opts
@@ -426,7 +427,7 @@ pub fn run_drone_process(opts: &DroneProcessOptions) -> Result<DroneExit> {
         &opts.run_id,
         &topology,
         opts.drone,
-        WaitPolicy::drone().with_env(false),
+        WaitPolicy::drone().with_env(false)?,
         opts.startup_timeout,
     )?;
     Ok(drone_loop(&mut node, &mut link)?)
@@ -820,6 +821,29 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
     // The swarm must fit the machine before anything is generated, planned or started.
     let n = opts.drones.unwrap_or(opts.scenario.n());
     crate::capacity::check(n, opts.layout)?;
+    if let Some(t) = opts.answer_timeout {
+        let ms = t.as_millis();
+        if !(10..=600_000).contains(&ms) {
+            return Err(invalid(
+                "--answer-timeout-ms",
+                format!("{ms} ms is outside the allowed range [10, 600000]"),
+            ));
+        }
+    }
+    if opts.layout == Layout::Processes {
+        // The children's tuning variables, checked here so a typo stops the launch
+        // before any process starts.
+        let lookup = |name: &str| {
+            opts.child_env
+                .iter()
+                .rev()
+                .find(|(k, _)| k == name)
+                .map(|(_, v)| v.clone())
+                .or_else(|| std::env::var(name).ok())
+        };
+        WaitPolicy::drone().with_vars(false, lookup)?;
+        WaitPolicy::plant().with_vars(true, lookup)?;
+    }
     let scenario = match opts.drones {
         Some(n) => with_drones(&opts.scenario, n)?,
         None => opts.scenario.clone(),

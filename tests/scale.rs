@@ -113,7 +113,18 @@ fn perception_cut_short_is_recorded_once_per_drone() {
 /// Run `swarmshow ARGS` in `dir` (bounded), with an optional RLIMIT_NOFILE for the
 /// child; returns (exit code, stderr).
 fn swarmshow(dir: &Path, args: &[&str], nofile: Option<u64>) -> (Option<i32>, String) {
+    swarmshow_env(dir, args, nofile, &[])
+}
+
+/// [`swarmshow`] with extra environment variables.
+fn swarmshow_env(
+    dir: &Path,
+    args: &[&str],
+    nofile: Option<u64>,
+    env: &[(&str, &str)],
+) -> (Option<i32>, String) {
     let mut cmd = Command::new(common::swarmshow_exe());
+    cmd.envs(env.iter().copied());
     cmd.current_dir(dir)
         .args(args)
         .stdout(std::process::Stdio::null())
@@ -302,6 +313,43 @@ fn the_benchmark_measures_each_in_process_run_in_its_own_child() {
             per > 0.0 && (per * n - per_tick).abs() <= 1e-6 * per_tick,
             "{r}"
         );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_tuning_variables_and_answer_timeouts_are_refused_before_any_process_starts() {
+    let dir = common::scratch(&common::run_id("tuning"));
+    let path = dir.join("tiny.toml");
+    std::fs::write(&path, common::tiny_toml(50)).expect("write the scenario");
+    let path = path.to_str().expect("utf-8");
+    for (var, value) in [
+        ("SWARMSHOW_IOX_YIELD_US", "abc"),
+        ("SWARMSHOW_IOX_YIELD_US", "-5"),
+        ("SWARMSHOW_IOX_SPINS_PLANT", "99999999999"),
+    ] {
+        let (code, err) = swarmshow_env(
+            &dir,
+            &["launch", path, "--out", "run"],
+            None,
+            &[(var, value)],
+        );
+        assert_eq!(code, Some(2), "{var}={value}: {err}");
+        assert!(err.contains(var) && err.contains("allowed values"), "{err}");
+        assert!(!dir.join("run").exists(), "nothing may be written");
+    }
+    for ms in ["0", "9", "600001"] {
+        let (code, err) = swarmshow(
+            &dir,
+            &["launch", path, "--out", "run", "--answer-timeout-ms", ms],
+            None,
+        );
+        assert_eq!(code, Some(2), "--answer-timeout-ms {ms}: {err}");
+        assert!(
+            err.contains("--answer-timeout-ms") && err.contains("[10, 600000]"),
+            "{err}"
+        );
+        assert!(!dir.join("run").exists(), "nothing may be written");
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

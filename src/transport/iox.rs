@@ -51,6 +51,16 @@ pub use plant::{IoxPlantLink, Startup, WaitStats};
 /// Errors of setting up, inspecting or cleaning the iceoryx2 resources of a run.
 #[derive(Debug, thiserror::Error)]
 pub enum IoxError {
+    /// A tuning environment variable does not parse or is out of range.
+    #[error("{name} = {value:?}: allowed values are {allowed}")]
+    Tuning {
+        /// The variable.
+        name: String,
+        /// Its value.
+        value: String,
+        /// What it may be.
+        allowed: String,
+    },
     /// The run id cannot name iceoryx2 resources.
     #[error("run id {id:?}: {reason}")]
     RunId {
@@ -235,30 +245,49 @@ impl WaitPolicy {
     }
 
     /// `self` with each field overridable for tuning by an environment variable:
-    /// `SWARMSHOW_IOX_SPINS`, `SWARMSHOW_IOX_YIELD_US` and `SWARMSHOW_IOX_SLICE_US` (kept
-    /// within 1–5 ms), each read as `<NAME>` for drones and `<NAME>_PLANT` for the plant
-    /// (`plant` true).
-    pub fn with_env(mut self, plant: bool) -> Self {
-        let var = |name: &str| {
+    /// `SWARMSHOW_IOX_SPINS` (0–1,000,000), `SWARMSHOW_IOX_YIELD_US` (0–60,000,000) and
+    /// `SWARMSHOW_IOX_SLICE_US` (kept within 1–5 ms), each read as `<NAME>` for drones
+    /// and `<NAME>_PLANT` for the plant (`plant` true). A value that is not a whole
+    /// number in range is an error naming the variable, not silently ignored.
+    pub fn with_env(self, plant: bool) -> Result<Self> {
+        self.with_vars(plant, |name| std::env::var(name).ok())
+    }
+
+    /// [`WaitPolicy::with_env`] reading the variables through `lookup` (the launcher
+    /// checks the environment its children will get).
+    pub fn with_vars(
+        mut self,
+        plant: bool,
+        lookup: impl Fn(&str) -> Option<String>,
+    ) -> Result<Self> {
+        let var = |name: &str, max: u64| -> Result<Option<u64>> {
             let name = if plant {
                 format!("{name}_PLANT")
             } else {
                 name.to_string()
             };
-            std::env::var(name)
-                .ok()
-                .and_then(|v| v.trim().parse::<u64>().ok())
+            let Some(text) = lookup(&name) else {
+                return Ok(None);
+            };
+            match text.trim().parse::<u64>() {
+                Ok(v) if v <= max => Ok(Some(v)),
+                _ => Err(IoxError::Tuning {
+                    name,
+                    value: text,
+                    allowed: format!("a whole number in 0..={max}"),
+                }),
+            }
         };
-        if let Some(v) = var("SWARMSHOW_IOX_SPINS") {
-            self.spins = u32::try_from(v).unwrap_or(u32::MAX);
+        if let Some(v) = var("SWARMSHOW_IOX_SPINS", 1_000_000)? {
+            self.spins = v as u32;
         }
-        if let Some(v) = var("SWARMSHOW_IOX_YIELD_US") {
+        if let Some(v) = var("SWARMSHOW_IOX_YIELD_US", 60_000_000)? {
             self.yield_for = Duration::from_micros(v);
         }
-        if let Some(v) = var("SWARMSHOW_IOX_SLICE_US") {
+        if let Some(v) = var("SWARMSHOW_IOX_SLICE_US", 60_000_000)? {
             self.sleep_slice = Duration::from_micros(v.clamp(1_000, 5_000));
         }
-        self
+        Ok(self)
     }
 }
 
