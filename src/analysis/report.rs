@@ -467,76 +467,87 @@ fn safety(data: &RunData) -> SafetyStats {
     let r_s = data.scenario.apf.r_s;
     let n = data.n();
     let obstacles = &data.scenario.obstacles;
+    let m = obstacles.len();
     let mut closest_pair: Option<ClosestPair> = None;
     let mut closest_obstacle: Option<ClosestObstacle> = None;
-    // Open violations: drone pairs (i < j) then drone × obstacle, flat-indexed.
-    let mut open: Vec<Option<Open>> = vec![None; n * n + n * obstacles.len()];
+    // Open violations: drone pairs (i < j) inside R_s, and drone × obstacle.
+    let mut open_pairs: std::collections::BTreeMap<(usize, usize), Open> = Default::default();
+    let mut open_obstacles: Vec<Option<Open>> = vec![None; n * m];
     let mut violations = Vec::new();
     let mut frames_inside = 0u64;
     let frames = data.frames().len();
-
-    let mut track = |slot: usize,
-                     d: f64,
-                     drone: usize,
-                     other: Intruder,
-                     t: f64,
-                     violations: &mut Vec<Violation>|
-     -> bool {
-        let inside = d <= r_s;
-        match (&mut open[slot], inside) {
-            (Some(o), true) => o.closest_m = o.closest_m.min(d),
-            (o @ None, true) => {
-                *o = Some(Open {
-                    start_s: t,
-                    closest_m: d,
-                })
-            }
-            (o @ Some(_), false) => {
-                if let Some(v) = o.take() {
-                    violations.push(close(drone, other, v, t));
-                }
-            }
-            (None, false) => {}
-        }
-        inside
-    };
+    let mut grid = crate::spatial::SpatialGrid::new();
+    let mut positions = vec![Vec3::zeros(); n];
+    let mut inside_now: Vec<(usize, usize, f64)> = Vec::new();
 
     for k in 0..frames {
         let t = data.time(k);
-        let mut any_inside = false;
-        for i in 0..n {
-            for j in (i + 1)..n {
-                let slot = i * n + j;
-                if !(data.alive(k, i) && data.alive(k, j)) {
-                    // A pair that stops counting (a drone lost) ends its violation.
-                    any_inside |= track(
-                        slot,
-                        f64::INFINITY,
-                        i,
-                        Intruder::Drone(j),
-                        t,
-                        &mut violations,
-                    );
-                    continue;
-                }
-                let d = (data.position(k, i) - data.position(k, j)).norm();
-                if closest_pair.is_none_or(|c| d < c.distance_m) {
-                    closest_pair = Some(ClosestPair {
-                        drones: [i, j],
-                        distance_m: d,
-                        t_s: t,
-                    });
-                }
-                any_inside |= track(slot, d, i, Intruder::Drone(j), t, &mut violations);
+        for (i, p) in positions.iter_mut().enumerate() {
+            *p = data.position(k, i);
+        }
+        let alive = |i: usize| data.alive(k, i);
+        // Pairs of live drones: only those closer than max(R_s, the closest so far) can
+        // change a result, so a grid of that radius finds them in O(N) (the results and
+        // their order are those of the all-pairs scan, drone i against every j > i).
+        let radius = match &closest_pair {
+            Some(c) => c.distance_m.max(r_s),
+            None => crate::analysis::metrics::closest_pair_bound(&positions, alive, |i, j| {
+                alive(i) && alive(j)
+            })
+            .map_or(r_s, |d| d.max(r_s)),
+        };
+        grid.rebuild(&positions, radius, alive);
+        let mut best: Option<(f64, usize, usize)> = None;
+        inside_now.clear();
+        grid.for_each_pair(|a, b, d| {
+            let (i, j) = (a.min(b) as usize, a.max(b) as usize);
+            if best.is_none_or(|(bd, bi, bj)| d < bd || (d == bd && (i, j) < (bi, bj))) {
+                best = Some((d, i, j));
             }
+            if d <= r_s {
+                inside_now.push((i, j, d));
+            }
+        });
+        if let Some((d, i, j)) = best
+            && closest_pair.is_none_or(|c| d < c.distance_m)
+        {
+            closest_pair = Some(ClosestPair {
+                drones: [i, j],
+                distance_m: d,
+                t_s: t,
+            });
+        }
+        inside_now.sort_unstable_by_key(|&(i, j, _)| (i, j));
+        // Violations that end at this frame, in the scan's order: by drone, its pairs
+        // (by the other drone) before its obstacles.
+        let mut ended: Vec<((usize, u8, usize), Violation)> = Vec::new();
+        let mut any_inside = !inside_now.is_empty();
+        let still: std::collections::BTreeSet<(usize, usize)> =
+            inside_now.iter().map(|&(i, j, _)| (i, j)).collect();
+        open_pairs.retain(|&(i, j), v| {
+            let keep = still.contains(&(i, j));
+            if !keep {
+                ended.push(((i, 0, j), close(i, Intruder::Drone(j), *v, t)));
+            }
+            keep
+        });
+        for &(i, j, d) in &inside_now {
+            open_pairs
+                .entry((i, j))
+                .and_modify(|o| o.closest_m = o.closest_m.min(d))
+                .or_insert(Open {
+                    start_s: t,
+                    closest_m: d,
+                });
+        }
+        for i in 0..n {
             for (o, cyl) in obstacles.iter().enumerate() {
-                let slot = n * n + i * obstacles.len() + o;
-                let d = if data.alive(k, i) {
-                    cyl.signed_distance(data.position(k, i))
+                let d = if alive(i) {
+                    cyl.signed_distance(positions[i])
                 } else {
                     f64::INFINITY
                 };
-                if data.alive(k, i) && closest_obstacle.is_none_or(|c| d < c.clearance_m) {
+                if alive(i) && closest_obstacle.is_none_or(|c| d < c.clearance_m) {
                     closest_obstacle = Some(ClosestObstacle {
                         drone: i,
                         obstacle: o,
@@ -544,25 +555,44 @@ fn safety(data: &RunData) -> SafetyStats {
                         t_s: t,
                     });
                 }
-                any_inside |= track(slot, d, i, Intruder::Obstacle(o), t, &mut violations);
+                let inside = d <= r_s;
+                any_inside |= inside;
+                let slot = &mut open_obstacles[i * m + o];
+                match (slot.as_mut(), inside) {
+                    (Some(v), true) => v.closest_m = v.closest_m.min(d),
+                    (None, true) => {
+                        *slot = Some(Open {
+                            start_s: t,
+                            closest_m: d,
+                        })
+                    }
+                    (Some(_), false) => {
+                        if let Some(v) = slot.take() {
+                            ended.push(((i, 1, o), close(i, Intruder::Obstacle(o), v, t)));
+                        }
+                    }
+                    (None, false) => {}
+                }
             }
         }
+        ended.sort_by_key(|(key, _)| *key);
+        violations.extend(ended.into_iter().map(|(_, v)| v));
         frames_inside += u64::from(any_inside);
     }
-    // Violations still open at the end close at the last frame.
+    // Violations still open at the end close at the last frame, in the same order.
     let t_end = data.time(frames - 1);
-    for i in 0..n {
-        for j in (i + 1)..n {
-            if let Some(v) = open[i * n + j].take() {
-                violations.push(close(i, Intruder::Drone(j), v, t_end));
-            }
-        }
-        for o in 0..obstacles.len() {
-            if let Some(v) = open[n * n + i * obstacles.len() + o].take() {
-                violations.push(close(i, Intruder::Obstacle(o), v, t_end));
-            }
+    let mut ended: Vec<((usize, u8, usize), Violation)> = open_pairs
+        .into_iter()
+        .map(|((i, j), v)| ((i, 0, j), close(i, Intruder::Drone(j), v, t_end)))
+        .collect();
+    for (slot, v) in open_obstacles.into_iter().enumerate() {
+        if let Some(v) = v {
+            let (i, o) = (slot / m.max(1), slot % m.max(1));
+            ended.push(((i, 1, o), close(i, Intruder::Obstacle(o), v, t_end)));
         }
     }
+    ended.sort_by_key(|(key, _)| *key);
+    violations.extend(ended.into_iter().map(|(_, v)| v));
     violations.sort_by(|a, b| a.start_s.total_cmp(&b.start_s));
     let drone_violations = violations
         .iter()
