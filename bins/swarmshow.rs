@@ -747,6 +747,8 @@ fn main() -> ExitCode {
                 if s.is_bad_input() { 2 } else { 1 }
             } else if let Some(v) = e.downcast_ref::<swarmshow::view::ViewError>() {
                 if v.is_bad_input() { 2 } else { 1 }
+            } else if let Some(a) = e.downcast_ref::<swarmshow::analysis::AnalysisError>() {
+                if a.is_bad_input() { 2 } else { 1 }
             } else if e.downcast_ref::<swarmshow::config::ConfigError>().is_some()
                 || e.downcast_ref::<swarmshow::config::Invalid>().is_some()
                 || matches!(

@@ -89,6 +89,19 @@ pub enum AnalysisError {
     Invalid(String),
 }
 
+impl AnalysisError {
+    /// Whether the input is at fault (a damaged or foreign file, an invalid scenario):
+    /// the CLI exits 2 for these, 1 when writing or drawing failed.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            AnalysisError::Log(LogError::Format { .. })
+                | AnalysisError::Config(_)
+                | AnalysisError::Format { .. }
+        )
+    }
+}
+
 /// Result of an analysis step.
 pub type Result<T> = std::result::Result<T, AnalysisError>;
 

@@ -152,6 +152,9 @@ impl LogFrame {
     }
 }
 
+/// Most bytes one decoded log record may claim (1 GiB).
+pub const RECORD_LIMIT: usize = 1 << 30;
+
 /// One entry of the log.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Record {
@@ -273,8 +276,12 @@ impl RunLog {
                 "log format {version}; this swarmshow reads format {LOG_FORMAT_VERSION}"
             )));
         }
+        // Every record is bounded: a damaged length prefix is an error, never an
+        // allocation of whatever size it claims. The largest real record, a frame of
+        // MAX_DRONES drones, is ≈ 30 MB.
+        let config = bincode::config::standard().with_limit::<RECORD_LIMIT>();
         let mut next = || -> Result<Record, LogError> {
-            bincode::serde::decode_from_std_read(&mut input, bincode::config::standard())
+            bincode::serde::decode_from_std_read(&mut input, config)
                 .map_err(|e| format(format!("damaged or truncated: {e}")))
         };
         let header = match next()? {

@@ -82,7 +82,11 @@ impl Plan {
             )));
         }
         let (plan, used): (Plan, usize) =
-            bincode::serde::decode_from_slice(&bytes[12..], bincode::config::standard())
+            // Bounded: a damaged length prefix is an error, not a huge allocation.
+            bincode::serde::decode_from_slice(
+                &bytes[12..],
+                bincode::config::standard().with_limit::<{ 1 << 30 }>(),
+            )
                 .map_err(|e| bad(format!("damaged plan: {e}")))?;
         if used != bytes.len() - 12 {
             return Err(bad(format!(
