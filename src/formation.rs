@@ -66,23 +66,8 @@ impl Graph {
     /// The first live drone with no path through live drones to a live pinned drone,
     /// or `None` when every live drone can learn the leader's path.
     pub fn unpinned_component_member(&self, alive: &[bool]) -> Option<usize> {
-        let n = self.n();
-        let mut reached = vec![false; n];
-        let mut stack: Vec<usize> = (0..n)
-            .filter(|&i| alive[i] && self.pinning[i] > 0.0)
-            .collect();
-        for &i in &stack {
-            reached[i] = true;
-        }
-        while let Some(i) = stack.pop() {
-            for &(j, _) in &self.adjacency[i] {
-                if alive[j] && !reached[j] {
-                    reached[j] = true;
-                    stack.push(j);
-                }
-            }
-        }
-        (0..n).find(|&i| alive[i] && !reached[i])
+        let reached = self.reached_from_pinned(alive);
+        (0..self.n()).find(|&i| alive[i] && !reached[i])
     }
 
     /// Every live drone with no path through live drones to a live pinned drone, in id
