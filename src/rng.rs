@@ -72,6 +72,27 @@ impl KeyedRng {
     }
 }
 
+/// splitmix64: a tiny seeded sequence for tests and fixtures (random clouds, fault
+/// times to replay), not for simulation randomness, which is keyed ([`KeyedRng`]).
+#[derive(Debug, Clone)]
+pub struct SplitMix64(pub u64);
+
+impl SplitMix64 {
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// A uniform draw in `[0, 1)` with 53 bits of precision.
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+}
+
 /// One uniform draw in `[0, 1)` for a key.
 pub fn uniform(seed: u64, purpose: Purpose, drone: u32, tick: u64) -> f64 {
     KeyedRng::new(seed, purpose, drone, tick).uniform()
@@ -91,6 +112,16 @@ mod tests {
             a.to_bits(),
             uniform(7, Purpose::WindGust, 3, 1000).to_bits()
         );
+    }
+
+    #[test]
+    fn splitmix64_is_the_reference_sequence() {
+        // The published splitmix64 outputs for seed 0.
+        let mut r = SplitMix64(0);
+        assert_eq!(r.next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
+        let u = SplitMix64(0).uniform();
+        assert!((0.0..1.0).contains(&u));
     }
 
     #[test]

@@ -28,26 +28,15 @@ use swarmshow::launch::{LaunchOptions, launch, read_summary};
 use swarmshow::log::{EventKind, RunLog};
 
 use common::*;
+use swarmshow::rng::SplitMix64;
 
 /// Ticks of each faulted run: long enough to hit mid-flight, short enough to stay fast.
 const TICKS: u64 = 3000;
 
-/// splitmix64: a small seeded generator, so a failing draw can be replayed.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `lo..hi`.
-    fn range(&mut self, lo: u64, hi: u64) -> u64 {
-        lo + self.next() % (hi - lo)
-    }
+/// A uniform draw in `lo..hi` from the project's small seeded generator, so a failing
+/// draw can be replayed.
+fn range(rng: &mut SplitMix64, lo: u64, hi: u64) -> u64 {
+    lo + rng.next_u64() % (hi - lo)
 }
 
 fn seed() -> u64 {
@@ -215,7 +204,7 @@ fn kill_9_of_a_random_drone_at_a_random_moment() {
     watchdog(&run, Duration::from_secs(300), move || {
         let seed = seed();
         println!("kill -9 test: seed {seed} (replay with SWARMSHOW_FAULT_SEED={seed})");
-        let mut rng = SplitMix(seed);
+        let mut rng = SplitMix64(seed);
         let config = base.join("tiny.toml");
         std::fs::write(&config, tiny_toml(TICKS)).expect("write the scenario");
         let n = tiny(TICKS).n();
@@ -238,8 +227,8 @@ fn kill_9_of_a_random_drone_at_a_random_moment() {
         let per_tick = log_bytes as f64 / TICKS as f64;
 
         for k in 0..3 {
-            let victim = rng.range(0, n as u64) as usize;
-            let at_tick = rng.range(300, TICKS - 600);
+            let victim = range(&mut rng, 0, n as u64) as usize;
+            let at_tick = range(&mut rng, 300, TICKS - 600);
             println!("run {k}: SIGKILL drone {victim} at about tick {at_tick}");
             let dir = base.join(format!("kill-{k}"));
             let mut cli = Cli::launch(&run2, &config, &dir, &[]);

@@ -369,21 +369,11 @@ mod tests {
     }
 
     /// splitmix64 with Box–Muller: a tiny seeded normal source for the noise test.
-    struct Normal(u64);
+    struct Normal(crate::rng::SplitMix64);
     impl Normal {
-        fn next_u64(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        }
-        fn uniform(&mut self) -> f64 {
-            (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-        }
         fn sample(&mut self) -> f64 {
-            let u1 = 1.0 - self.uniform();
-            let u2 = self.uniform();
+            let u1 = 1.0 - self.0.uniform();
+            let u2 = self.0.uniform();
             (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
         }
     }
@@ -609,7 +599,7 @@ mod tests {
             let p = Vec3::new(3.0, -4.0, 10.0);
             // u = −w holds the drone still, so p is constant and only the noise moves ŵ.
             let u = -w;
-            let mut rng = Normal(seed);
+            let mut rng = Normal(crate::rng::SplitMix64(seed));
             let mut obs =
                 TranslationalObserver::new(ObserverGains::from_bandwidth(omega), p, Vec3::zeros());
             obs.w_hat = w;
@@ -718,7 +708,7 @@ mod tests {
                 Vec3::zeros(),
                 Vec3::zeros(),
             );
-            let mut rng = Normal(7);
+            let mut rng = Normal(crate::rng::SplitMix64(7));
             for _ in 0..1000 {
                 let p = Vec3::new(rng.sample(), rng.sample(), rng.sample());
                 obs.step(p, Vec3::new(0.1, 0.2, 0.3), DT);

@@ -1057,21 +1057,21 @@ mod tests {
     //! the identity, deterministic, and refuses bad input with the matching error.
     use super::*;
 
-    /// splitmix64: a small seeded generator, so the tests need no `rand`.
-    struct SplitMix(u64);
+    /// The project's small seeded generator, with the draws these tests need.
+    struct SplitMix(crate::rng::SplitMix64);
 
     impl SplitMix {
+        fn new(seed: u64) -> Self {
+            Self(crate::rng::SplitMix64(seed))
+        }
+
         fn next_u64(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
+            self.0.next_u64()
         }
 
         /// Uniform in [lo, hi).
         fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-            lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
+            lo + (hi - lo) * self.0.uniform()
         }
 
         fn cloud(&mut self, n: usize, half: f64, z0: f64) -> Vec<Vec3> {
@@ -1141,7 +1141,7 @@ mod tests {
     /// N! permutations, up to the quantisation (2·N mm²), and its lower bound is below it.
     #[test]
     fn exact_matches_brute_force_for_small_n() {
-        let mut rng = SplitMix(7);
+        let mut rng = SplitMix::new(7);
         for trial in 0..300 {
             let n = 1 + trial % 7;
             let from = rng.cloud(n, 20.0, 0.0);
@@ -1165,7 +1165,7 @@ mod tests {
     /// its dual lower bound is a true lower bound.
     #[test]
     fn auction_matches_brute_force_for_small_n() {
-        let mut rng = SplitMix(11);
+        let mut rng = SplitMix::new(11);
         for trial in 0..200 {
             let n = 2 + trial % 6;
             let from = rng.cloud(n, 5.0, 0.0);
@@ -1187,7 +1187,7 @@ mod tests {
     /// optimum: lower bound ≤ optimum ≤ cost ≤ optimum + N·ε, and cost/bound ≤ 1 + gap.
     #[test]
     fn auction_within_bound_of_exact() {
-        let mut rng = SplitMix(3);
+        let mut rng = SplitMix::new(3);
         for (k, &n) in [200usize, 500, 1000].iter().enumerate() {
             let cases = [
                 (
@@ -1221,7 +1221,7 @@ mod tests {
     /// brute-force scan, ties by index included.
     #[test]
     fn tree_search_equals_brute_force() {
-        let mut rng = SplitMix(5);
+        let mut rng = SplitMix::new(5);
         let n = 300;
         // A lattice makes many exact ties in distance.
         let to: Vec<P3> = ground_grid(n, 2.0).iter().map(arr).collect();
@@ -1285,7 +1285,7 @@ mod tests {
     /// (cost 0) comes back.
     #[test]
     fn never_worse_than_identity() {
-        let mut rng = SplitMix(9);
+        let mut rng = SplitMix::new(9);
         for &n in &[5usize, 50, 1500] {
             let from = rng.cloud(n, 25.0, 0.0);
             let to: Vec<Vec3> = from.iter().map(|p| p + Vec3::new(0.01, 0.0, 0.0)).collect();
@@ -1309,7 +1309,7 @@ mod tests {
             rel_gap: 1e6,
             ..AuctionTuning::default()
         };
-        let mut rng = SplitMix(17);
+        let mut rng = SplitMix::new(17);
         let mut replaced = 0;
         for trial in 0..400 {
             let n = 3 + trial % 6;
@@ -1334,7 +1334,7 @@ mod tests {
     /// Determinism: two calls give identical results, bit for bit, on both paths.
     #[test]
     fn deterministic() {
-        let mut rng = SplitMix(13);
+        let mut rng = SplitMix::new(13);
         let from = rng.cloud(1200, 40.0, 0.0);
         let to = rng.cloud(1200, 40.0, 20.0);
         for method in [Method::Exact, Method::Auction] {
@@ -1383,7 +1383,7 @@ mod tests {
     /// lower bound for arbitrary prices.
     #[test]
     fn lower_bound_independent_of_threads() {
-        let mut rng = SplitMix(21);
+        let mut rng = SplitMix::new(21);
         let a: Vec<P3> = rng.cloud(301, 20.0, 0.0).iter().map(arr).collect();
         let b: Vec<P3> = rng.cloud(301, 20.0, 9.0).iter().map(arr).collect();
         let prices: Vec<f64> = (0..301).map(|_| rng.uniform(-50.0, 50.0)).collect();
@@ -1404,7 +1404,7 @@ mod tests {
     fn degenerate_inputs() {
         let n = 700;
         let same = vec![Vec3::new(1.0, 2.0, 3.0); n];
-        let mut rng = SplitMix(23);
+        let mut rng = SplitMix::new(23);
         let spread = rng.cloud(n, 30.0, 0.0);
         let far: Vec<Vec3> = spread
             .iter()
@@ -1567,7 +1567,7 @@ mod tests {
         ];
         let only = std::env::var("TUNING").unwrap_or_default();
         for &n in &sizes {
-            let mut rng = SplitMix(42);
+            let mut rng = SplitMix::new(42);
             let side = (n as f64).sqrt().ceil() * 3.0;
             let r = (n as f64).sqrt();
             let grid = ground_grid(n, 3.0);
