@@ -44,7 +44,7 @@ pub struct ShowBench {
 }
 
 /// The most nearly square rows × cols = n (rows ≤ cols).
-fn grid_dims(n: usize) -> (usize, usize) {
+pub fn grid_dims(n: usize) -> (usize, usize) {
     let mut rows = (n as f64).sqrt().floor() as usize;
     while rows > 1 && !n.is_multiple_of(rows) {
         rows -= 1;

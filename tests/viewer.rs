@@ -572,11 +572,7 @@ fn the_page_plays_in_headless_chromium() {
 /// The benchmark show for the frame-rate measurement: home grid → grid at 30 m → the
 /// grid turned by 45° in rainbow colours → landing, each formation held 2 minutes.
 fn bench_storyboard(n: usize) -> String {
-    let mut rows = (n as f64).sqrt().floor() as usize;
-    while rows > 1 && !n.is_multiple_of(rows) {
-        rows -= 1;
-    }
-    let cols = n / rows;
+    let (rows, cols) = swarmshow::showbench::grid_dims(n);
     format!(
         r#"name = "view-bench-{n}"
 [limits]
