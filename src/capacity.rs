@@ -21,8 +21,6 @@
 //! (not enforced for root), /proc/sys/kernel/threads-max and pid_max, and
 //! /proc/sys/vm/max_map_count. A limit that cannot be read is not checked.
 
-use std::fmt;
-
 use crate::msg::MAX_DRONES;
 use crate::transport::Layout;
 use crate::transport::iox::{PLANT_FDS_BASE, PLANT_FDS_PER_DRONE};
@@ -306,22 +304,6 @@ pub fn check_against(n: usize, layout: Layout, limits: &Limits) -> Result<Needs,
         Ok(needs)
     } else {
         Err(CapacityError::Machine { n, layout, short })
-    }
-}
-
-impl fmt::Display for Needs {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "≈ {} MiB", self.memory.div_ceil(1 << 20))?;
-        if self.fds > 0 {
-            write!(f, ", {} plant descriptors", self.fds)?;
-        }
-        if self.processes > 0 {
-            write!(f, ", {} processes", self.processes)?;
-        }
-        if self.threads > 0 {
-            write!(f, ", {} threads", self.threads)?;
-        }
-        Ok(())
     }
 }
 

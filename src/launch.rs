@@ -135,15 +135,6 @@ fn describe(failed: &[ProcessExit]) -> String {
     s
 }
 
-/// `items` as `[a, b, c]`, or the first `shown` of them and how many more.
-pub fn abbreviated<T: std::fmt::Debug>(items: &[T], shown: usize) -> String {
-    if items.len() <= shown {
-        format!("{items:?}")
-    } else {
-        format!("{:?} and {} more", &items[..shown], items.len() - shown)
-    }
-}
-
 /// Result of this module.
 pub type Result<T, E = LaunchError> = std::result::Result<T, E>;
 

@@ -101,7 +101,7 @@ pub enum IoxError {
     #[error(
         "run {run}: drones {} did not report ready within {waited_ms} ms \
          ({ready} of {n} ready)",
-        crate::launch::abbreviated(missing, 12)
+        abbreviated(missing, 12)
     )]
     StartupTimeout {
         /// Run id.
@@ -853,6 +853,15 @@ fn command_limits() -> PsLimits {
         publishers: 1,
         subscribers: 1,
         buffer: COMMAND_BUFFER,
+    }
+}
+
+/// `items` as `[a, b, c]`, or the first `shown` of them and how many more.
+fn abbreviated<T: std::fmt::Debug>(items: &[T], shown: usize) -> String {
+    if items.len() <= shown {
+        format!("{items:?}")
+    } else {
+        format!("{:?} and {} more", &items[..shown], items.len() - shown)
     }
 }
 
