@@ -440,6 +440,7 @@ impl Flight {
             .collect();
         fault_starts.sort();
         let mut next_fault = 0;
+        let pool = self.pool.clone();
         for k in 0..self.ticks {
             while next_fault < fault_starts.len() && fault_starts[next_fault].0 <= k {
                 let f = self.scenario.faults[fault_starts[next_fault].1].clone();
@@ -452,7 +453,6 @@ impl Flight {
                 })?;
                 next_fault += 1;
             }
-            let pool = self.pool.clone();
             self.plant.frames_into(&mut frames, pool.as_deref());
             // A frame that cannot carry every drone within R_d keeps the nearest; each
             // time a drone's perception starts being cut short is an event.
