@@ -535,10 +535,10 @@ fn safety(data: &RunData) -> SafetyStats {
         // (by the other drone) before its obstacles.
         let mut ended: Vec<((usize, u8, usize), Violation)> = Vec::new();
         let mut any_inside = !inside_now.is_empty();
-        let still: std::collections::BTreeSet<(usize, usize)> =
-            inside_now.iter().map(|&(i, j, _)| (i, j)).collect();
         open_pairs.retain(|&(i, j), v| {
-            let keep = still.contains(&(i, j));
+            let keep = inside_now
+                .binary_search_by_key(&(i, j), |&(a, b, _)| (a, b))
+                .is_ok();
             if !keep {
                 ended.push(((i, 0, j), close(i, Intruder::Drone(j), *v, t)));
             }
