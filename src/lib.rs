@@ -24,6 +24,8 @@
 //! - leaves used everywhere: [`geometry`] (obstacles, airspace), [`validation`] (the
 //!   error naming a field and its range), [`files`] (files written whole).
 //! - [`export`]: a run's log as CSV or Parquet tables for pandas, polars or MATLAB.
+//! - [`hosts`]: the machines of a multi-host run (`hosts.toml`) and the placement of
+//!   drones on them that keeps graph neighbours on the same host.
 //!
 //! `dynamics`, `control`, `planning` and `node` are pure computation: explicit inputs
 //! and `dt`, no clock, no I/O, no threads, no global state (the plan's file I/O is in
@@ -41,6 +43,7 @@ pub mod faults;
 pub mod files;
 pub mod formation;
 pub mod geometry;
+pub mod hosts;
 pub mod launch;
 pub mod log;
 pub mod msg;
