@@ -42,6 +42,10 @@ struct Args {
     /// With --prepare: replace the scenario's drones by a generated formation of N.
     #[arg(long, requires = "prepare")]
     drones: Option<usize>,
+    /// This run spans the hosts of RUN_DIR/hosts.toml: fly host 0's drones here and
+    /// the others' through their agents (`swarmshow host-agent`; feature multi-host).
+    #[arg(long)]
+    hosts: bool,
     /// Plumbing: remove the shared-memory resources of run --run, and exit.
     #[arg(long, requires = "run")]
     cleanup: bool,
@@ -84,6 +88,7 @@ fn run(args: Args) -> Result<()> {
         answer_timeout: args.answer_timeout_ms.map(Duration::from_millis),
         startup_timeout: Duration::from_millis(args.startup_timeout_ms),
         progress: true,
+        hosts: args.hosts,
     };
     let (summary, stats) = launch::run_plant_process(&opts)
         .with_context(|| format!("run {run_id} in {}", dir.display()))?;

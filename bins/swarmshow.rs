@@ -148,6 +148,44 @@ enum Command {
         /// Override simulation.answer_timeout_ms: a drone silent this long is lost.
         #[arg(long, value_name = "MS")]
         answer_timeout_ms: Option<u64>,
+        /// Spread the drone processes over the hosts of this file (docs/multi-host.md),
+        /// keeping graph neighbours together; Zenoh carries what crosses hosts. Every
+        /// host is started on this machine, each in its own iceoryx2 domain; to span
+        /// machines, start each host by hand (scripts/launch.sh --hosts). Needs a build
+        /// with `--features multi-host`.
+        #[arg(long, value_name = "HOSTS_TOML")]
+        hosts: Option<PathBuf>,
+    },
+    /// One host's agent of a multi-host run (docs/multi-host.md): starts the host's
+    /// drone processes, plays the plant for them in the host's own iceoryx2 domain, and
+    /// bridges them to host 0 over Zenoh. `swarmshow launch --hosts` starts it; on a
+    /// real cluster run it on each host but host 0 (scripts/launch.sh --hosts).
+    ///
+    /// Exit status: 0 when host 0 stopped the run; 3 when host 0 went away; 2 for bad
+    /// input; 1 otherwise.
+    HostAgent {
+        /// Run id, the same on every host.
+        #[arg(long)]
+        run: String,
+        /// This host's index in RUN_DIR/hosts.toml (1 or more).
+        #[arg(long)]
+        host: usize,
+        /// The run directory (copied from host 0: scenario.toml, plan.bin, hosts.toml).
+        #[arg(long)]
+        dir: PathBuf,
+        /// Longest wait for the drones and for host 0's first frames, ms.
+        #[arg(long, default_value_t = 60_000)]
+        startup_timeout_ms: u64,
+    },
+    /// Where the drones of a multi-host run directory fly (its hosts.toml and scenario):
+    /// each host's drones and the graph edges the split cuts; with --host, only that
+    /// host's drone ids, one line (for scripts/launch.sh).
+    Hosts {
+        /// Run directory holding scenario.toml and hosts.toml.
+        run_dir: PathBuf,
+        /// Print only this host's drone ids, space-separated.
+        #[arg(long)]
+        host: Option<usize>,
     },
     /// Fly a recorded run again: its scenario, plan and show, with every drone it lost to
     /// something outside its fault schedule (losses.toml: a process killed or stopped
@@ -199,6 +237,12 @@ enum Command {
         /// benchmark reads this child's peak memory from wait4).
         #[arg(long, hide = true)]
         child: bool,
+        /// Also fly the processes layout spread over each of these numbers of "hosts"
+        /// on this machine (each its own iceoryx2 domain, Zenoh on loopback between
+        /// them), e.g. `--hosts 2`: the cost of crossing hosts, per tick. Needs a build
+        /// with `--features multi-host`.
+        #[arg(long, value_delimiter = ',')]
+        hosts: Vec<usize>,
     },
     /// Compile a show storyboard (formations, transitions, colours), check it against
     /// its limits and write it as a Skybrush zipped CSV.
@@ -360,6 +404,7 @@ fn fly(
     layout: Layout,
     drones: Option<usize>,
     answer_timeout_ms: Option<u64>,
+    hosts: Option<PathBuf>,
 ) -> Result<ExitCode> {
     let FlightArgs {
         config,
@@ -384,6 +429,9 @@ fn fly(
     opts.out = out;
     opts.answer_timeout = answer_timeout_ms.map(std::time::Duration::from_millis);
     opts.progress = true;
+    if let Some(path) = &hosts {
+        opts.hosts = Some(swarmshow::hosts::HostsFile::load(path)?);
+    }
     let report = launch(&opts).with_context(|| format!("flying {}", config.display()))?;
     if json {
         println!("{}", report.summary.to_json());
@@ -411,6 +459,42 @@ fn fly(
         return Ok(ExitCode::from(EXIT_UNSCHEDULED_LOSS));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `swarmshow host-agent`: one host's part of a multi-host run.
+#[cfg(feature = "multi-host")]
+fn host_agent(run: String, host: usize, dir: PathBuf, startup_timeout_ms: u64) -> Result<ExitCode> {
+    use swarmshow::bridge::agent::{HostAgentOptions, run_host_agent};
+    // A killed launcher must not leave the agent (and so its drones) running.
+    swarmshow::launch::terminate_with_parent();
+    let opts = HostAgentOptions {
+        run_id: run.clone(),
+        host,
+        dir,
+        startup_timeout: std::time::Duration::from_millis(startup_timeout_ms),
+        bin_dir: None,
+        echo_stderr: true,
+    };
+    match run_host_agent(&opts) {
+        Ok(report) => {
+            eprintln!(
+                "host {host} of run {run}: {} ticks; {} drone process(es) stopped",
+                report.ticks,
+                report.processes.len()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e) => {
+            eprintln!("swarmshow host-agent: error: host {host} of run {run}: {e}");
+            Ok(ExitCode::from(e.exit_code()))
+        }
+    }
+}
+
+/// `swarmshow host-agent` in a build without the feature.
+#[cfg(not(feature = "multi-host"))]
+fn host_agent(_: String, _: usize, _: PathBuf, _: u64) -> Result<ExitCode> {
+    Err(swarmshow::launch::multi_host_not_built("host-agent").into())
 }
 
 /// `swarmshow replay`: fly the run again and say whether the hash is the recorded one.
@@ -745,13 +829,51 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 println!("CSV written to        {}", p.display());
             }
         }
-        Command::Run { flight, layout } => return fly(flight, layout, None, None),
+        Command::Run { flight, layout } => return fly(flight, layout, None, None, None),
         Command::Launch {
             flight,
             layout,
             drones,
             answer_timeout_ms,
-        } => return fly(flight, layout, drones, answer_timeout_ms),
+            hosts,
+        } => return fly(flight, layout, drones, answer_timeout_ms, hosts),
+        Command::Hosts { run_dir, host } => {
+            let scenario = load(&run_dir.join("scenario.toml"))?;
+            let topology = swarmshow::transport::iox::Topology::of(&scenario);
+            let run = swarmshow::bridge::HostsRun::load(&run_dir, &topology)?;
+            match host {
+                Some(h) if h < run.routes.hosts() => {
+                    let ids: Vec<String> = run
+                        .placement
+                        .drones_on(h)
+                        .iter()
+                        .map(|i| i.to_string())
+                        .collect();
+                    println!("{}", ids.join(" "));
+                }
+                Some(h) => {
+                    return Err(swarmshow::config::Invalid::new(
+                        "--host",
+                        format!("{h}: the run's hosts are 0..={}", run.routes.hosts() - 1),
+                    )
+                    .into());
+                }
+                None => {
+                    let names: Vec<String> =
+                        run.hosts.hosts.iter().map(|h| h.name.clone()).collect();
+                    println!("{}", run.placement.describe(&topology.neighbours, &names));
+                    for (h, name) in names.iter().enumerate() {
+                        println!("host {h} ({name}): drones {:?}", run.placement.drones_on(h));
+                    }
+                }
+            }
+        }
+        Command::HostAgent {
+            run,
+            host,
+            dir,
+            startup_timeout_ms,
+        } => return host_agent(run, host, dir, startup_timeout_ms),
         Command::Replay {
             run_dir,
             layout,
@@ -766,6 +888,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             out,
             shows,
             child,
+            hosts,
         } => {
             if !shows.is_empty() {
                 return bench_shows(&shows, json);
@@ -776,7 +899,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 let (Some(&n), Some(&layout)) = (drones.first(), layouts.first()) else {
                     anyhow::bail!("bench --child needs one --drones and one --layouts");
                 };
-                let m = bench_layout(&scenario, layout, n, ticks, &out, None)?;
+                let m = bench_layout(&scenario, layout, n, ticks, &out, None, 1)?;
                 println!("{}", serde_json::to_string(&m)?);
                 return Ok(ExitCode::SUCCESS);
             }
@@ -794,11 +917,25 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     eprintln!("bench: {} with {n} drones, {ticks} ticks", layout.name());
                     let dir = out.join(format!("{}-{n}", layout.name()));
                     let m = match layout {
-                        Layout::Processes => bench_layout(&scenario, layout, n, ticks, &dir, None),
+                        Layout::Processes => {
+                            bench_layout(&scenario, layout, n, ticks, &dir, None, 1)
+                        }
                         _ => bench_in_child(&exe, &config, layout, n, ticks, &dir),
                     }
                     .with_context(|| format!("bench {} with {n} drones", layout.name()))?;
                     rows.push(m);
+                    if layout != Layout::Processes {
+                        continue;
+                    }
+                    for &h in hosts.iter().filter(|&&h| h > 1) {
+                        eprintln!("bench: processes over {h} hosts with {n} drones, {ticks} ticks");
+                        let dir = out.join(format!("processes-{h}h-{n}"));
+                        let m = bench_layout(&scenario, layout, n, ticks, &dir, None, h)
+                            .with_context(|| {
+                                format!("bench processes over {h} hosts, {n} drones")
+                            })?;
+                        rows.push(m);
+                    }
                 }
             }
             println!("{}", bench_table(&rows, scenario.simulation.dt));
@@ -885,6 +1022,7 @@ fn main() -> ExitCode {
             | Command::Launch { .. }
             | Command::Replay { .. }
             | Command::Bench { .. }
+            | Command::HostAgent { .. }
     ) {
         // SAFETY: restores the default action of one signal before any thread starts.
         unsafe {
@@ -911,6 +1049,11 @@ fn main() -> ExitCode {
                 if a.is_bad_input() { 2 } else { 1 }
             } else if e.downcast_ref::<swarmshow::config::ConfigError>().is_some()
                 || e.downcast_ref::<swarmshow::config::Invalid>().is_some()
+                || e.downcast_ref::<swarmshow::hosts::HostsError>().is_some()
+                || matches!(
+                    e.downcast_ref::<swarmshow::bridge::BridgeError>(),
+                    Some(swarmshow::bridge::BridgeError::Hosts(_))
+                )
                 || matches!(
                     e.downcast_ref::<swarmshow::run::RunError>(),
                     Some(swarmshow::run::RunError::Invalid(_))

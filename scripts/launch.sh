@@ -17,6 +17,13 @@
 #   SWARMSHOW_RUN_ID   run id ([A-Za-z0-9-]; default sh<pid>)
 #   PLANT_WRAP         command prefix for the plant, e.g. "taskset -c 0"
 #   DRONE_WRAP         command prefix for every drone, e.g. "nice -n 5"
+#   HOSTS, HOST        a multi-host run (docs/multi-host.md; a build with
+#                      `--features multi-host`): HOSTS is the hosts file, HOST this
+#                      host's index in it. HOST=0 prepares RUN_DIR (with a copy of
+#                      HOSTS), starts the plant and host 0's drones, and prints what to
+#                      run on the other hosts. HOST=h >= 1 runs this host's agent on a
+#                      copy of host 0's RUN_DIR (same SWARMSHOW_RUN_ID; CONFIG and N are
+#                      not used there, give "-"): it starts the host's drones itself.
 #
 # Steps: (1) `swarmshow-plant --prepare` plans and writes RUN_DIR (scenario.toml,
 # plan.bin); (2) `swarmshow-plant --cleanup` removes what a killed run of the same id
@@ -48,6 +55,17 @@ if [[ -z $bin || ! -x $bin/swarmshow-plant || ! -x $bin/swarmshow-drone ]]; then
     echo "launch.sh: swarmshow-plant/swarmshow-drone not found; run cargo build --release or set SWARMSHOW_BIN_DIR" >&2
     exit 2
 fi
+hosts=${HOSTS:-}
+host=${HOST:-0}
+if [[ -n $hosts && $host != 0 ]]; then
+    # Host h >= 1: its agent starts and supervises the host's drones.
+    if [[ ! -f $dir/hosts.toml ]]; then
+        echo "launch.sh: $dir/hosts.toml not found: copy host 0's run directory here first" >&2
+        exit 2
+    fi
+    echo "launch.sh: run $run: host $host's agent on $dir" >&2
+    exec "$bin/swarmshow" host-agent --run "$run" --host "$host" --dir "$dir"
+fi
 # Word splitting of the wrappers is intended ("taskset -c 0").
 read -r -a plant_wrap <<<"${PLANT_WRAP:-}"
 read -r -a drone_wrap <<<"${DRONE_WRAP:-}"
@@ -58,6 +76,16 @@ if [[ $n != "-" ]]; then
     prepare+=(--drones "$n")
 fi
 drones=$("${prepare[@]}")
+ids=$(seq 0 $((drones - 1)))
+plant_hosts=()
+if [[ -n $hosts ]]; then
+    # Host 0 of a multi-host run: the run directory carries the hosts file, and only
+    # host 0's drones start here.
+    cp "$hosts" "$dir/hosts.toml"
+    "$bin/swarmshow" hosts "$dir" >&2
+    ids=$("$bin/swarmshow" hosts "$dir" --host 0)
+    plant_hosts=(--hosts)
+fi
 
 # (2) stale resources of an earlier, killed run of this id.
 "$bin/swarmshow-plant" --cleanup --run "$run" 2>/dev/null || true
@@ -71,15 +99,19 @@ stop() {
 trap stop INT TERM
 
 # (3) the plant, then (4) one process per drone; stderr lines carry the process name.
-"${plant_wrap[@]}" "$bin/swarmshow-plant" --run "$run" --dir "$dir" \
+"${plant_wrap[@]}" "$bin/swarmshow-plant" --run "$run" --dir "$dir" "${plant_hosts[@]}" \
     2> >(sed -u 's/^/[plant] /' >&2) &
 pids+=($!)
-for ((i = 0; i < drones; i++)); do
+for i in $ids; do
     "${drone_wrap[@]}" "$bin/swarmshow-drone" --run "$run" --drone "$i" --dir "$dir" \
         2> >(sed -u "s/^/[drone $i] /" >&2) &
     pids+=($!)
 done
 echo "launch.sh: run $run: plant pid ${pids[0]}, $drones drones, directory $dir" >&2
+if [[ -n $hosts ]]; then
+    echo "launch.sh: now copy $dir to every other host and run there, for each host h:" >&2
+    echo "  SWARMSHOW_RUN_ID=$run HOSTS=$hosts HOST=h scripts/launch.sh - - $dir" >&2
+fi
 
 # (5) wait for everyone; the first failure decides the exit status.
 status=0

@@ -24,6 +24,8 @@
 //! - leaves used everywhere: [`geometry`] (obstacles, airspace), [`validation`] (the
 //!   error naming a field and its range), [`files`] (files written whole).
 //! - [`export`]: a run's log as CSV or Parquet tables for pandas, polars or MATLAB.
+//! - [`bridge`]: the process layout over several hosts, Zenoh between them (feature
+//!   `multi-host`).
 //! - [`hosts`]: the machines of a multi-host run (`hosts.toml`) and the placement of
 //!   drones on them that keeps graph neighbours on the same host.
 //!
@@ -34,6 +36,7 @@
 #![deny(missing_docs)]
 
 pub mod analysis;
+pub mod bridge;
 pub mod capacity;
 pub mod config;
 pub mod control;

@@ -27,7 +27,7 @@ pub const MAX_DELAY_TICKS: usize = 32;
 pub type StateVector = [f64; 12];
 
 /// Another drone as perceived by the plant's simulated sensor.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[repr(C)]
 #[type_name("swarmshow::PerceivedDrone")]
 pub struct PerceivedDrone {
@@ -40,7 +40,7 @@ pub struct PerceivedDrone {
 }
 
 /// The nearest point of an obstacle surface, as perceived by the plant's sensor.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[repr(C)]
 #[type_name("swarmshow::PerceivedObstacle")]
 pub struct PerceivedObstacle {
@@ -52,7 +52,7 @@ pub struct PerceivedObstacle {
 }
 
 /// Plant → drone i at tick k: its own state and what its sensors perceive.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Serialize, Deserialize)]
 #[repr(C)]
 #[type_name("swarmshow::SensorFrame")]
 pub struct SensorFrame {
@@ -159,7 +159,7 @@ impl SensorFrame {
 }
 
 /// Drone i → its graph neighbours at tick k: its formation tracking errors.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[repr(C)]
 #[type_name("swarmshow::Share")]
 pub struct Share {

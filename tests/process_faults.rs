@@ -124,13 +124,24 @@ impl Cli {
         self.child.id() as i32
     }
 
-    /// The run id the launcher gave its processes, once they exist.
-    fn run_id(&self) -> String {
+    /// The run id the launcher gave its processes, once they exist; fails at once,
+    /// with the launcher's output, when it exits before starting them.
+    fn run_id(&mut self) -> String {
         let mut id = None;
+        let mut exited = None;
+        let pid = self.pid();
+        let child = &mut self.child;
         wait_until("the launcher's children", Duration::from_secs(60), || {
-            id = run_id_of_children(self.pid());
-            id.is_some()
+            id = run_id_of_children(pid);
+            if id.is_none() {
+                exited = child.try_wait().ok().flatten();
+            }
+            id.is_some() || exited.is_some()
         });
+        if let Some(status) = exited {
+            let (_, out, err) = self.wait(Duration::from_secs(10));
+            panic!("the launcher exited ({status}) before starting its processes: {out}{err:?}");
+        }
         id.expect("found")
     }
 
@@ -431,7 +442,7 @@ fn sigint_to_the_swarmshow_cli_stops_everything() {
     watchdog(&run, Duration::from_secs(120), move || {
         let config = base.join("long.toml");
         // Long enough to be interrupted in mid-flight; only the interrupted part flies.
-        std::fs::write(&config, tiny_toml(2_000_000)).expect("write the scenario");
+        std::fs::write(&config, long_toml(2_000_000)).expect("write the scenario");
         let out: PathBuf = base.join("run");
         let mut cli = Cli::launch(&run2, &config, &out, &[]);
         let real = cli.run_id();

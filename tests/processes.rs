@@ -441,7 +441,7 @@ fn killing_the_plant_stops_every_drone_within_a_second() {
     let run2 = run.clone();
     watchdog(&run, Duration::from_secs(120), move || {
         // Long enough that the plant is killed in mid-flight.
-        let s = tiny(2_000_000);
+        let s = long(2_000_000);
         prepare_run_dir(&s, &dir, false).expect("run directory");
         let mut plant = spawn_plant(&run2, &dir, &[]);
         let mut drones: Vec<Proc> = (0..s.n()).map(|i| spawn_drone(&run2, i, &dir)).collect();
@@ -505,7 +505,7 @@ fn launcher_child() {
         return;
     };
     let out = PathBuf::from(std::env::var("SWARMSHOW_TEST_LAUNCH_OUT").expect("out dir"));
-    let mut o = LaunchOptions::new(tiny(2_000_000));
+    let mut o = LaunchOptions::new(long(2_000_000));
     o.run_id = Some(run);
     o.out = Some(out);
     o.bin_dir = Some(bin_dir());
@@ -676,7 +676,7 @@ fn bench_processes_vs_threads() {
         for layout in [Layout::Threads, Layout::Processes] {
             let dir = scratch(&run_id("bench")).join(format!("{}-{n}", layout.name()));
             let m =
-                swarmshow::launch::bench_layout(&base, layout, n, ticks, &dir, Some(&bin_dir()))
+                swarmshow::launch::bench_layout(&base, layout, n, ticks, &dir, Some(&bin_dir()), 1)
                     .unwrap_or_else(|e| panic!("bench {layout:?} N = {n}: {e}"));
             println!(
                 "{:>10} {:>6} {:>8} {:>12.1} {:>10} {:>10} {:>10}",

@@ -38,11 +38,23 @@ pub struct BenchMeasurement {
     /// Wall time per drone and tick, µs.
     #[serde(default)]
     pub us_per_drone_tick: f64,
+    /// Hosts the drones were spread over (processes layout; 1 = one iceoryx2 domain).
+    #[serde(default = "one")]
+    pub hosts: usize,
+    /// Bytes that crossed hosts per tick, both directions (multi-host runs).
+    #[serde(default)]
+    pub cross_host_bytes_per_tick: Option<f64>,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// Fly `scenario` with a generated formation of `drones` for `ticks` ticks in `layout`
 /// and measure the flight's wall time per tick (for `swarmshow bench`). The run
-/// directory goes to `out`.
+/// directory goes to `out`. With `hosts` > 1 (processes layout, feature `multi-host`)
+/// the drones are spread over that many "hosts" on this machine, each its own
+/// iceoryx2 domain, bridged over Zenoh on loopback (docs/multi-host.md).
 pub fn bench_layout(
     scenario: &Scenario,
     layout: Layout,
@@ -50,7 +62,17 @@ pub fn bench_layout(
     ticks: u64,
     out: &Path,
     bin_dir: Option<&Path>,
+    hosts: usize,
 ) -> Result<BenchMeasurement> {
+    if hosts == 0 || hosts > crate::hosts::MAX_HOSTS || (hosts > 1 && layout != Layout::Processes) {
+        return Err(invalid(
+            "--hosts",
+            format!(
+                "{hosts}: 1..={} hosts, and more than one only with the processes layout",
+                crate::hosts::MAX_HOSTS
+            ),
+        ));
+    }
     let mut s = with_drones(scenario, drones)?.into_inner();
     let dt = s.simulation.dt;
     s.simulation.duration_s = Some(ticks as f64 * dt);
@@ -59,12 +81,16 @@ pub fn bench_layout(
         .validated()
         .map_err(|e| invalid("--ticks", format!("{ticks}: {e}")))?;
     let mut drone_rss_kb = None;
+    let mut cross_host = None;
     let (us_per_tick, ticks, startup_ms, fds, rss) = match layout {
         Layout::Processes => {
             let mut o = LaunchOptions::new(s);
             o.out = Some(out.to_path_buf());
             o.bin_dir = bin_dir.map(Path::to_path_buf);
             o.echo_stderr = false;
+            if hosts > 1 {
+                o.hosts = Some(crate::hosts::HostsFile::loopback(hosts, free_port()?));
+            }
             let r = launch(&o)?;
             // Peak memory of each process as the kernel counted it (wait4's rusage).
             let rss = |drones: bool| {
@@ -79,6 +105,9 @@ pub fn bench_layout(
                 path: r.dir.join("processes.json").display().to_string(),
                 reason: std::io::Error::new(std::io::ErrorKind::NotFound, "no plant statistics"),
             })?;
+            cross_host = st
+                .bridge
+                .map(|b| b.bytes_down_per_tick + b.bytes_up_per_tick);
             (
                 st.us_per_tick,
                 st.ticks,
@@ -132,7 +161,23 @@ pub fn bench_layout(
         plant_rss_kb: rss,
         drone_rss_kb,
         us_per_drone_tick: us_per_tick / drones.max(1) as f64,
+        hosts,
+        cross_host_bytes_per_tick: cross_host,
     })
+}
+
+/// A free TCP port on loopback for a benchmark's hosts (bound, read, released).
+fn free_port() -> Result<u16> {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").map_err(|reason| LaunchError::Io {
+        path: "127.0.0.1:0".into(),
+        reason,
+    })?;
+    l.local_addr()
+        .map(|a| a.port())
+        .map_err(|reason| LaunchError::Io {
+            path: "127.0.0.1:0".into(),
+            reason,
+        })
 }
 
 /// [`bench_layout`] of an in-process layout in a child process (`exe bench --child`),
@@ -202,14 +247,34 @@ pub fn bench_in_child(
 /// The benchmark table, with the process layout's cost relative to threads.
 pub fn bench_table(rows: &[BenchMeasurement], dt: f64) -> String {
     let mb = |v: Option<u64>| v.map_or("-".to_string(), |k| format!("{:.1}", k as f64 / 1024.0));
+    let multi = rows.iter().any(|m| m.hosts > 1);
     let mut out = format!(
-        "{:<11} {:>6} {:>10} {:>14} {:>9} {:>10} {:>12} {:>12}\n",
-        "layout", "drones", "µs/tick", "µs/drone-tick", "× real", "ticks/s", "peak MB", "drone MB"
+        "{:<13} {:>6} {:>10} {:>14} {:>9} {:>10} {:>12} {:>12}{}\n",
+        "layout",
+        "drones",
+        "µs/tick",
+        "µs/drone-tick",
+        "× real",
+        "ticks/s",
+        "peak MB",
+        "drone MB",
+        if multi { "  cross-host B/tick" } else { "" }
     );
     for m in rows {
+        let layout = if m.hosts > 1 {
+            format!("{} ×{}h", m.layout, m.hosts)
+        } else {
+            m.layout.clone()
+        };
+        let cross = if multi {
+            m.cross_host_bytes_per_tick
+                .map_or("  -".to_string(), |b| format!("  {b:>17.0}"))
+        } else {
+            String::new()
+        };
         out += &format!(
-            "{:<11} {:>6} {:>10.1} {:>14.3} {:>9.3} {:>10.0} {:>12} {:>12}\n",
-            m.layout,
+            "{:<13} {:>6} {:>10.1} {:>14.3} {:>9.3} {:>10.0} {:>12} {:>12}{cross}\n",
+            layout,
             m.drones,
             m.us_per_tick,
             m.us_per_drone_tick,

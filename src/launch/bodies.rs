@@ -33,6 +33,9 @@ pub struct PlantProcessOptions {
     pub startup_timeout: Duration,
     /// Draw a progress bar (only visible when stderr is a terminal).
     pub progress: bool,
+    /// The run spans the hosts of `RUN_DIR/hosts.toml`: this plant runs on host 0 and
+    /// reaches the other hosts' drones through their agents (feature `multi-host`).
+    pub hosts: bool,
 }
 
 /// What the process layout measured in the plant, written to
@@ -62,6 +65,58 @@ pub struct PlantStats {
     /// Wake-ups the plant sent to sleeping drones.
     #[serde(default)]
     pub wakeups_sent: u64,
+    /// What crossed hosts (multi-host runs only).
+    #[serde(default)]
+    pub bridge: Option<BridgeStats>,
+}
+
+/// What crossed hosts in a multi-host run, per tick flown.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct BridgeStats {
+    /// Hosts of the run.
+    pub hosts: usize,
+    /// Graph edges whose ends fly on different hosts.
+    pub cut_edges: usize,
+    /// Bytes host 0 sent the other hosts, per tick.
+    pub bytes_down_per_tick: f64,
+    /// Bytes the other hosts sent host 0, per tick.
+    pub bytes_up_per_tick: f64,
+    /// Messages host 0 sent, per tick.
+    pub messages_down_per_tick: f64,
+}
+
+/// A plant link the plant process can fly with and report on.
+trait MeasuredLink: crate::transport::PlantLink {
+    fn wait_stats(&self) -> iox::WaitStats;
+    fn bridge_stats(&self) -> Option<BridgeStats> {
+        None
+    }
+}
+
+impl MeasuredLink for IoxPlantLink {
+    fn wait_stats(&self) -> iox::WaitStats {
+        IoxPlantLink::wait_stats(self)
+    }
+}
+
+#[cfg(feature = "multi-host")]
+impl MeasuredLink for crate::bridge::plant::BridgedPlantLink {
+    fn wait_stats(&self) -> iox::WaitStats {
+        crate::bridge::plant::BridgedPlantLink::wait_stats(self)
+    }
+    fn bridge_stats(&self) -> Option<BridgeStats> {
+        Some(self.stats())
+    }
+}
+
+/// The error of a multi-host request (`field`: the option asking for it) in a build
+/// without the `multi-host` feature.
+pub fn multi_host_not_built(field: &str) -> super::LaunchError {
+    invalid(
+        field,
+        "this build has no multi-host support: build with `cargo build --release \
+         --features multi-host` (docs/multi-host.md)",
+    )
 }
 
 /// The body of `swarmshow-plant`: load the run directory, raise RLIMIT_NOFILE (refusing
@@ -94,21 +149,52 @@ fn fly_plant(opts: &PlantProcessOptions) -> Result<(Summary, PlantStats)> {
     let n = scenario.n();
     iox::raise_file_limit(n)?;
     let fds_before = iox::open_fds();
-    let mut link = IoxPlantLink::create(
-        &opts.run_id,
-        Topology::of(&scenario),
-        WaitPolicy::plant().with_env(true)?,
-        PlantTimeouts {
-            startup: opts.startup_timeout,
-            answer: opts
-                .answer_timeout
-                .unwrap_or(Duration::from_millis(scenario.simulation.answer_timeout_ms)),
-            ..PlantTimeouts::default()
-        },
-    )?;
+    let timeouts = PlantTimeouts {
+        startup: opts.startup_timeout,
+        answer: opts
+            .answer_timeout
+            .unwrap_or(Duration::from_millis(scenario.simulation.answer_timeout_ms)),
+        ..PlantTimeouts::default()
+    };
+    let policy = WaitPolicy::plant().with_env(true)?;
+    let topology = Topology::of(&scenario);
+    if opts.hosts {
+        #[cfg(feature = "multi-host")]
+        {
+            let hosts = crate::bridge::HostsRun::load(&dir.dir, &topology)?;
+            let mut link = crate::bridge::plant::BridgedPlantLink::create(
+                &opts.run_id,
+                topology,
+                hosts,
+                policy,
+                timeouts,
+            )?;
+            let startup = link.wait_for_hosts()?;
+            let flown = fly_link(&mut link, startup, fds_before, &scenario, plan, &dir, opts);
+            crate::bridge::plant::close(link);
+            return flown;
+        }
+        #[cfg(not(feature = "multi-host"))]
+        return Err(multi_host_not_built("--hosts"));
+    }
+    let mut link = IoxPlantLink::create(&opts.run_id, topology, policy, timeouts)?;
     let startup = link.wait_for_drones()?;
+    fly_link(&mut link, startup, fds_before, &scenario, plan, &dir, opts)
+}
+
+/// Fly the run over `link`, once every drone is up, and write `processes.json`.
+fn fly_link<L: MeasuredLink>(
+    link: &mut L,
+    startup: iox::Startup,
+    fds_before: Option<usize>,
+    scenario: &ValidScenario,
+    plan: Plan,
+    dir: &RunDir,
+    opts: &PlantProcessOptions,
+) -> Result<(Summary, PlantStats)> {
+    let n = scenario.n();
     let fds = iox::open_fds();
-    let flight = Flight::new(&scenario, Arc::new(plan), Layout::Processes, &dir)?;
+    let flight = Flight::new(scenario, Arc::new(plan), Layout::Processes, dir)?;
     let ticks = flight.ticks();
     let bar = opts
         .progress
@@ -126,12 +212,12 @@ fn fly_plant(opts: &PlantProcessOptions) -> Result<(Summary, PlantStats)> {
             b.set_position(done);
         }
     };
-    let summary = flight.fly(&mut link, &dir, &mut progress)?;
+    let summary = flight.fly(link, dir, &mut progress)?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
     let waits = link.wait_stats();
-    drop(link);
+    let bridge = link.bridge_stats();
     // The first tick's progress call comes after its exchange: count one tick less.
     let per_tick = if ticks > 1 {
         flown.as_secs_f64() * 1e6 / (ticks - 1) as f64
@@ -151,6 +237,7 @@ fn fly_plant(opts: &PlantProcessOptions) -> Result<(Summary, PlantStats)> {
         blocking_waits: waits.blocking_waits,
         slice_timeouts: waits.slice_timeouts,
         wakeups_sent: waits.wakeups_sent,
+        bridge,
     };
     let path = dir.dir.join("processes.json");
     let json = serde_json::to_string_pretty(&stats).unwrap_or_default();

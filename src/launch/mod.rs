@@ -30,10 +30,12 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
 pub use bench::{BenchMeasurement, bench_in_child, bench_layout, bench_table};
+pub use bodies::multi_host_not_built;
 pub use bodies::{
-    DroneProcessOptions, PlantProcessOptions, PlantStats, batch_scheduling, cleanup_run,
-    prepare_run_dir, run_drone_process, run_plant_process, terminate_with_parent,
+    BridgeStats, DroneProcessOptions, PlantProcessOptions, PlantStats, batch_scheduling,
+    cleanup_run, prepare_run_dir, run_drone_process, run_plant_process, terminate_with_parent,
 };
+pub(crate) use supervisor::Children;
 pub use supervisor::ProcessExit;
 
 use crate::analysis::Summary;
@@ -43,7 +45,7 @@ use crate::run::{RunDir, RunError, run_in_process};
 use crate::transport::iox::{self, IoxError, WaitPolicy};
 use crate::transport::{Layout, TransportError};
 use signals::StopSignals;
-use supervisor::{Children, lost_drone_names};
+use supervisor::lost_drone_names;
 
 /// Why a launch (or one of its processes) failed.
 #[derive(Debug, thiserror::Error)]
@@ -113,6 +115,9 @@ pub enum LaunchError {
         /// Every process of the run.
         processes: Vec<ProcessExit>,
     },
+    /// The multi-host bridge failed (hosts file, placement, Zenoh, cross-host barrier).
+    #[error(transparent)]
+    Bridge(#[from] crate::bridge::BridgeError),
     /// SIGINT/SIGTERM stopped the launch; every child was stopped.
     #[error("run {run_id}: interrupted; stopped {} process(es)", processes.len())]
     Interrupted {
@@ -167,6 +172,7 @@ impl LaunchError {
             | LaunchError::Capacity(_)
             | LaunchError::Iox(IoxError::Tuning { .. })
             | LaunchError::Invalid { .. }
+            | LaunchError::Bridge(crate::bridge::BridgeError::Hosts(_))
             | LaunchError::Run(RunError::Invalid(_)) => 2,
             _ => 1,
         }
@@ -227,6 +233,10 @@ pub struct LaunchOptions {
     /// [`crate::transport::iox::WaitPolicy::with_env`], `SWARMSHOW_BELL_MUTE`, ...), on
     /// top of this process's own.
     pub child_env: Vec<(String, String)>,
+    /// Spread the drones over these hosts (docs/multi-host.md): every host is started
+    /// on this machine, each in its own iceoryx2 domain, bridged over Zenoh (feature
+    /// `multi-host`; processes layout only).
+    pub hosts: Option<crate::hosts::HostsFile>,
 }
 
 impl LaunchOptions {
@@ -245,6 +255,7 @@ impl LaunchOptions {
             child_env: Vec::new(),
             echo_stderr: true,
             progress: false,
+            hosts: None,
         }
     }
 }
@@ -343,6 +354,20 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
             ));
         }
     }
+    if opts.hosts.is_some() {
+        if opts.layout != Layout::Processes {
+            return Err(invalid(
+                "--hosts",
+                format!(
+                    "spreads drone processes over hosts: it needs --layout processes, not {}",
+                    opts.layout.name()
+                ),
+            ));
+        }
+        if !cfg!(feature = "multi-host") {
+            return Err(multi_host_not_built("--hosts"));
+        }
+    }
     if opts.layout == Layout::Processes {
         // The children's tuning variables, checked here so a typo stops the launch
         // before any process starts.
@@ -397,8 +422,51 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
         Some(plan) => RunDir::create(&out, &scenario, plan)?,
         None => prepare_run_dir(&scenario, &out, opts.progress)?,
     };
-    // A previous, killed run of this id may have left stale resources.
-    iox::cleanup_run(&run_id)?;
+    // The hosts of a multi-host run: where each drone flies, each host's iceoryx2
+    // domain (run id and root), and the hosts file every host reads from the run
+    // directory.
+    let hosts = match &opts.hosts {
+        Some(file) => {
+            let topology = crate::transport::iox::Topology::of(&scenario);
+            let run = crate::bridge::HostsRun::new(file.clone(), &topology)?;
+            let names: Vec<String> = file.hosts.iter().map(|h| h.name.clone()).collect();
+            eprintln!(
+                "placement: {}",
+                run.placement.describe(&topology.neighbours, &names)
+            );
+            let path = dir.dir.join(crate::bridge::HOSTS_FILE);
+            crate::run::write_atomic(&path, file.to_toml().as_bytes())?;
+            Some(run)
+        }
+        None => None,
+    };
+    let domains: Vec<(String, Option<PathBuf>)> = match &hosts {
+        Some(run) => run
+            .hosts
+            .hosts
+            .iter()
+            .enumerate()
+            .map(|(h, spec)| (crate::bridge::domain_id(&run_id, h), spec.iox_root.clone()))
+            .collect(),
+        None => vec![(run_id.clone(), iox::env_root()?)],
+    };
+    for (domain, root) in &domains {
+        iox::validate_run_id(domain).map_err(|e| {
+            invalid(
+                "--run",
+                format!("{e} (host domains add '-h<host>' to the run id)"),
+            )
+        })?;
+        // A previous, killed run of this id may have left stale resources.
+        iox::cleanup_run_at(domain, root.as_deref())?;
+    }
+    let env_of = |host: usize| -> Vec<(String, String)> {
+        let mut env = opts.child_env.clone();
+        if let Some(root) = &domains[host].1 {
+            env.push((iox::ROOT_VAR.to_string(), root.display().to_string()));
+        }
+        env
+    };
 
     let signals = StopSignals::install();
     let dir_arg = dir.dir.display().to_string();
@@ -412,15 +480,43 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
     if let Some(t) = opts.answer_timeout {
         plant_args.extend(["--answer-timeout-ms".to_string(), t.as_millis().to_string()]);
     }
+    if hosts.is_some() {
+        plant_args.push("--hosts".to_string());
+    }
     let spawned = (|| -> Result<()> {
         children.spawn(
             "plant",
             &bin_dir.join("swarmshow-plant"),
             &plant_args,
-            &opts.child_env,
+            &env_of(0),
             opts.echo_stderr,
         )?;
+        if let Some(run) = &hosts {
+            let agent = bin_dir.join("swarmshow");
+            for h in 1..run.routes.hosts() {
+                let args = [
+                    "host-agent",
+                    "--run",
+                    &run_id,
+                    "--host",
+                    &h.to_string(),
+                    "--dir",
+                    &dir_arg,
+                ]
+                .map(String::from);
+                children.spawn(
+                    &format!("host {h}"),
+                    &agent,
+                    &args,
+                    &env_of(h),
+                    opts.echo_stderr,
+                )?;
+            }
+        }
         for i in 0..scenario.n() {
+            if hosts.as_ref().is_some_and(|run| run.routes.host_of(i) != 0) {
+                continue;
+            }
             let args = vec![
                 "--run".to_string(),
                 run_id.clone(),
@@ -433,15 +529,29 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
                 &format!("drone {i}"),
                 &bin_dir.join("swarmshow-drone"),
                 &args,
-                &opts.child_env,
+                &env_of(0),
                 opts.echo_stderr,
             )?;
         }
         Ok(())
     })();
+    let cleanup_domains = || {
+        for (domain, root) in &domains {
+            // An agent's drones (its children, not ours) may still be tearing down.
+            let started = Instant::now();
+            while let Err(IoxError::StillRunning { .. }) =
+                iox::cleanup_run_at(domain, root.as_deref())
+            {
+                if hosts.is_none() || started.elapsed() >= DRONE_GRACE {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
+    };
     if let Err(e) = spawned {
         children.stop_all(Duration::from_secs(2));
-        let _ = iox::cleanup_run(&run_id);
+        cleanup_domains();
         return Err(e);
     }
 
@@ -471,6 +581,19 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
             });
             break;
         }
+        // A host's agent that fails by itself (not killed: that is a lost host, which
+        // the plant flies on without) fails the run: the plant would wait for it.
+        if children.list[0].exit.is_none()
+            && children.list.iter().any(|c| {
+                c.name.starts_with("host ")
+                    && c.exit
+                        .as_ref()
+                        .is_some_and(|e| e.code.is_some_and(|c| c != 0))
+            })
+        {
+            children.stop_all(Duration::from_secs(3));
+            break;
+        }
         if children.list[0].exit.is_some() {
             let at = *plant_exited_at.get_or_insert_with(Instant::now);
             if !lost_killed && at.elapsed() >= LOST_GRACE {
@@ -489,8 +612,13 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
     // Nothing of the run may remain: dead nodes' resources and iceoryx2's per-prefix
     // management segment. A process that escaped (it cannot: every child is reaped)
     // would make this refuse, and the leftovers are reported.
-    let _ = iox::cleanup_run(&run_id);
-    let leftovers = iox::leftover_files(&run_id).unwrap_or_default();
+    cleanup_domains();
+    let leftovers: Vec<PathBuf> = domains
+        .iter()
+        .flat_map(|(domain, root)| {
+            iox::leftover_files_at(domain, root.as_deref()).unwrap_or_default()
+        })
+        .collect();
 
     match outcome {
         Some(LaunchError::Interrupted { run_id, .. }) => {
@@ -519,9 +647,22 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
     // A drone the plant declared lost (killed from outside, or stopped and then killed
     // here) is a loss the summary reports, not a failure of the run.
     let lost = lost_drone_names(&dir.summary());
+    // A host whose agent died with all its drones lost is a loss too.
+    let lost_host = |p: &ProcessExit| {
+        hosts.as_ref().is_some_and(|run| {
+            p.name
+                .strip_prefix("host ")
+                .and_then(|h| h.parse::<usize>().ok())
+                .is_some_and(|h| {
+                    (0..scenario.n())
+                        .filter(|&i| run.routes.host_of(i) == h)
+                        .all(|i| lost.contains(&format!("drone {i}")))
+                })
+        })
+    };
     let failed: Vec<ProcessExit> = processes
         .iter()
-        .filter(|p| !p.success() && !scheduled_crash(p) && !lost.contains(&p.name))
+        .filter(|p| !p.success() && !scheduled_crash(p) && !lost.contains(&p.name) && !lost_host(p))
         .cloned()
         .collect();
     if !failed.is_empty() {

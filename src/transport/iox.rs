@@ -396,9 +396,40 @@ pub fn quiet_middleware_logs() {
     ONCE.call_once(|| set_log_level_from_env_or(LogLevel::Error));
 }
 
-/// The iceoryx2 config of a run: defaults plus the run's prefix. No config file is read,
-/// so every process of a run agrees on it.
+/// Environment variable naming the iceoryx2 root directory of this host's domain
+/// (default iceoryx2's own, `/tmp/iceoryx2/`). A multi-host run on one machine gives
+/// each "host" its own root and prefix, so the domains share nothing
+/// (docs/multi-host.md).
+pub const ROOT_VAR: &str = "SWARMSHOW_IOX_ROOT";
+
+/// The iceoryx2 root directory [`ROOT_VAR`] names, if it is set.
+pub fn env_root() -> Result<Option<PathBuf>> {
+    match std::env::var_os(ROOT_VAR) {
+        None => Ok(None),
+        Some(v) if v.is_empty() => Ok(None),
+        Some(v) => {
+            let p = PathBuf::from(&v);
+            if !p.is_absolute() {
+                return Err(IoxError::Tuning {
+                    name: ROOT_VAR.into(),
+                    value: p.display().to_string(),
+                    allowed: "an absolute directory path".into(),
+                });
+            }
+            Ok(Some(p))
+        }
+    }
+}
+
+/// The iceoryx2 config of a run: defaults plus the run's prefix, under the root that
+/// [`ROOT_VAR`] names (iceoryx2's default root when unset). No config file is read, so
+/// every process of a run agrees on it.
 pub fn run_config(run_id: &str) -> Result<Config> {
+    run_config_at(run_id, env_root()?.as_deref())
+}
+
+/// [`run_config`] under an explicit iceoryx2 root (`None`: iceoryx2's default).
+pub fn run_config_at(run_id: &str, root: Option<&std::path::Path>) -> Result<Config> {
     validate_run_id(run_id)?;
     quiet_middleware_logs();
     let mut cfg = Config::default();
@@ -407,6 +438,19 @@ pub fn run_config(run_id: &str) -> Result<Config> {
             id: run_id.to_string(),
             reason: format!("not a valid prefix: {e:?}"),
         })?;
+    if let Some(root) = root {
+        // iceoryx2 joins file names onto the root as text: it must end with '/'.
+        let mut text = root.display().to_string();
+        if !text.ends_with('/') {
+            text.push('/');
+        }
+        let path = iceoryx2::prelude::Path::new(text.as_bytes()).map_err(|e| IoxError::Tuning {
+            name: ROOT_VAR.into(),
+            value: text.clone(),
+            allowed: format!("a valid directory path ({e:?})"),
+        })?;
+        cfg.global.set_root_path(&path);
+    }
     Ok(cfg)
 }
 
@@ -640,7 +684,12 @@ fn resource_dirs(cfg: &Config) -> Vec<PathBuf> {
 /// Every file of a run left in /dev/shm or the iceoryx2 root (its name starts with the
 /// run's prefix). Empty after a clean run.
 pub fn leftover_files(run_id: &str) -> Result<Vec<PathBuf>> {
-    let cfg = run_config(run_id)?;
+    leftover_files_at(run_id, env_root()?.as_deref())
+}
+
+/// [`leftover_files`] of a domain under an explicit iceoryx2 root.
+pub fn leftover_files_at(run_id: &str, root: Option<&std::path::Path>) -> Result<Vec<PathBuf>> {
+    let cfg = run_config_at(run_id, root)?;
     let prefix = run_prefix(run_id);
     let node_dir = PathBuf::from(cfg.global.node_dir().to_string());
     let mut out = Vec::new();
@@ -688,7 +737,12 @@ fn holds_prefixed(dir: &std::path::Path, prefix: &str) -> bool {
 /// `..._global_mgmt` segment iceoryx2 leaves even after clean exits). Refuses with
 /// [`IoxError::StillRunning`] to touch the files of a run that has live processes.
 pub fn cleanup_run(run_id: &str) -> Result<CleanupReport> {
-    let cfg = run_config(run_id)?;
+    cleanup_run_at(run_id, env_root()?.as_deref())
+}
+
+/// [`cleanup_run`] of a domain under an explicit iceoryx2 root.
+pub fn cleanup_run_at(run_id: &str, root: Option<&std::path::Path>) -> Result<CleanupReport> {
+    let cfg = run_config_at(run_id, root)?;
     let nodes = list_nodes(&cfg, true)?;
     let mut report = CleanupReport {
         dead_nodes: nodes.iter().filter(|n| !n.alive).count(),
@@ -708,7 +762,7 @@ pub fn cleanup_run(run_id: &str) -> Result<CleanupReport> {
             live: live.join(", "),
         });
     }
-    for path in leftover_files(run_id)? {
+    for path in leftover_files_at(run_id, root)? {
         let r = if path.is_dir() {
             std::fs::remove_dir_all(&path)
         } else {
@@ -870,7 +924,7 @@ fn command_limits() -> PsLimits {
 }
 
 /// `items` as `[a, b, c]`, or the first `shown` of them and how many more.
-fn abbreviated<T: std::fmt::Debug>(items: &[T], shown: usize) -> String {
+pub(crate) fn abbreviated<T: std::fmt::Debug>(items: &[T], shown: usize) -> String {
     if items.len() <= shown {
         format!("{items:?}")
     } else {

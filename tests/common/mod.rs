@@ -105,6 +105,19 @@ gust_sigma = [0.1, 0.1, 0.02]
     )
 }
 
+/// [`tiny_toml`] for a flight that a test interrupts in mid-flight: every 10th tick
+/// logged, so that its whole log (which the launcher checks against the free disk
+/// before it starts anything: 3.6 GB at every tick for 2,000,000 ticks) stays small.
+pub fn long_toml(ticks: u64) -> String {
+    tiny_toml(ticks).replace("log_every = 1\n", "log_every = 10\n")
+}
+
+/// [`long_toml`] parsed.
+pub fn long(ticks: u64) -> ValidScenario {
+    Scenario::from_toml(&long_toml(ticks), "long test scenario")
+        .expect("the long scenario is valid")
+}
+
 /// [`tiny_toml`] parsed.
 pub fn tiny(ticks: u64) -> ValidScenario {
     Scenario::from_toml(&tiny_toml(ticks), "tiny test scenario")

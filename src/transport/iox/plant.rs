@@ -31,10 +31,21 @@ pub struct IoxPlantLink {
     cfg: iceoryx2::config::Config,
     names: Names,
     topology: Topology,
-    sensors: Vec<PsFactory<SensorFrame>>,
-    sensor_pubs: Vec<Pub<SensorFrame>>,
-    commands: Vec<PsFactory<Command>>,
-    command_subs: Vec<Sub<Command>>,
+    /// The drones this link serves: all of them on one host; on a host of a multi-host
+    /// run, the drones placed there (the others have no ports here).
+    served: Vec<bool>,
+    sensors: Vec<Option<PsFactory<SensorFrame>>>,
+    sensor_pubs: Vec<Option<Pub<SensorFrame>>>,
+    commands: Vec<Option<PsFactory<Command>>>,
+    command_subs: Vec<Option<Sub<Command>>>,
+    /// Multi-host bridging: the share publisher this link holds, in place of drone j,
+    /// for every drone j served elsewhere with a neighbour served here.
+    proxy_share_pubs: Vec<Option<Pub<Share>>>,
+    /// Multi-host bridging: a subscriber to the share service of every drone served
+    /// here with a neighbour served elsewhere, to carry its shares across.
+    bridged_share_subs: Vec<(usize, Sub<Share>)>,
+    /// Factories of the share services above (kept open for the ports' lifetime).
+    _bridge_factories: Vec<PsFactory<Share>>,
     bell: Bell,
     policy: WaitPolicy,
     timeouts: PlantTimeouts,
@@ -102,6 +113,34 @@ impl IoxPlantLink {
         policy: WaitPolicy,
         timeouts: PlantTimeouts,
     ) -> Result<Self> {
+        let n = topology.n();
+        Self::create_serving(run_id, topology, vec![true; n], policy, timeouts)
+    }
+
+    /// [`IoxPlantLink::create`] for the drones with `served[i]` only: the plant's link
+    /// on one host of a multi-host run (docs/multi-host.md). Besides their sensor and
+    /// command ports it holds the two ends of every graph edge that leaves the host:
+    /// the share publisher of each remote drone with a neighbour here
+    /// ([`IoxPlantLink::publish_remote_shares`]) and a subscriber to the share service
+    /// of each drone here with a remote neighbour
+    /// ([`IoxPlantLink::drain_bridged_shares`]).
+    pub fn create_serving(
+        run_id: &str,
+        topology: Topology,
+        served: Vec<bool>,
+        policy: WaitPolicy,
+        timeouts: PlantTimeouts,
+    ) -> Result<Self> {
+        if served.len() != topology.n() {
+            return Err(IoxError::Topology {
+                run: run_id.to_string(),
+                detail: format!(
+                    "{} drones placed for a run of {}",
+                    served.len(),
+                    topology.n()
+                ),
+            });
+        }
         let cfg = run_config(run_id)?;
         for e in list_nodes(&cfg, true)? {
             if e.alive && e.name == PLANT_NODE_NAME {
@@ -126,33 +165,76 @@ impl IoxPlantLink {
         let mut sensor_pubs = Vec::with_capacity(n);
         let mut commands = Vec::with_capacity(n);
         let mut command_subs = Vec::with_capacity(n);
-        for i in 0..n {
+        for (i, &serve) in served.iter().enumerate() {
+            if !serve {
+                sensors.push(None);
+                sensor_pubs.push(None);
+                commands.push(None);
+                command_subs.push(None);
+                continue;
+            }
             let name = names.sensor(i);
             let f = open_pubsub::<SensorFrame>(&node, &name, sensor_limits())?;
-            sensor_pubs.push(
+            sensor_pubs.push(Some(
                 f.publisher_builder()
                     .create()
                     .map_err(|e| port_err(&name, "the publisher", e))?,
-            );
-            sensors.push(f);
+            ));
+            sensors.push(Some(f));
             let name = names.command(i);
             let f = open_pubsub::<Command>(&node, &name, command_limits())?;
-            command_subs.push(
+            command_subs.push(Some(
                 f.subscriber_builder()
                     .create()
                     .map_err(|e| port_err(&name, "the subscriber", e))?,
-            );
-            commands.push(f);
+            ));
+            commands.push(Some(f));
+        }
+        // The two ends of every edge that leaves this host.
+        let mut proxy_share_pubs: Vec<Option<Pub<Share>>> = (0..n).map(|_| None).collect();
+        let mut bridged_share_subs = Vec::new();
+        let mut bridge_factories = Vec::new();
+        for j in 0..n {
+            let nb = &topology.neighbours[j];
+            let bridged = if served[j] {
+                nb.iter().any(|&k| !served[k])
+            } else {
+                nb.iter().any(|&k| served[k])
+            };
+            if !bridged {
+                continue;
+            }
+            let name = names.share(j);
+            let f = open_pubsub::<Share>(&node, &name, super::share_limits(&topology, j))?;
+            if served[j] {
+                bridged_share_subs.push((
+                    j,
+                    f.subscriber_builder()
+                        .create()
+                        .map_err(|e| port_err(&name, "the bridge's subscriber", e))?,
+                ));
+            } else {
+                proxy_share_pubs[j] = Some(
+                    f.publisher_builder()
+                        .create()
+                        .map_err(|e| port_err(&name, "the bridge's publisher", e))?,
+                );
+            }
+            bridge_factories.push(f);
         }
         let bell = Bell::open(run_id, topology.n())?;
         Ok(Self {
             run: run_id.to_string(),
             cfg,
             names,
+            served,
             sensors,
             sensor_pubs,
             commands,
             command_subs,
+            proxy_share_pubs,
+            bridged_share_subs,
+            _bridge_factories: bridge_factories,
             bell,
             policy,
             timeouts,
@@ -200,13 +282,22 @@ impl IoxPlantLink {
                 return Err(IoxError::Terminated);
             }
             for (i, slot) in shares.iter_mut().enumerate() {
+                if slot.is_some() || !self.share_checked(i) {
+                    continue;
+                }
                 // Drone i's share service is created by drone i or by a neighbour
                 // subscribing to it, each before its command publisher: until one of
                 // them is up there is nothing to open (a failed open costs file-system
-                // lookups, N of them per round for a swarm still starting).
-                let up = |k: usize| self.commands[k].dynamic_config().number_of_publishers() > 0;
-                let created = up(i) || self.topology.neighbours[i].iter().any(|&k| up(k));
-                if slot.is_none() && created {
+                // lookups, N of them per round for a swarm still starting). The share
+                // service of a drone served elsewhere was created by this link.
+                let up = |k: usize| {
+                    self.commands[k]
+                        .as_ref()
+                        .is_some_and(|c| c.dynamic_config().number_of_publishers() > 0)
+                };
+                let created =
+                    !self.served[i] || up(i) || self.topology.neighbours[i].iter().any(|&k| up(k));
+                if created {
                     let name = service_name(&self.names.share(i))?;
                     // Not there yet: drone i has not started; looked at again next round.
                     *slot = self
@@ -231,11 +322,12 @@ impl IoxPlantLink {
                     });
                 }
                 if timed_out {
+                    let served = self.served.iter().filter(|s| **s).count();
                     return Err(IoxError::StartupTimeout {
                         run: self.run.clone(),
-                        ready: n - missing.len(),
+                        ready: served - missing.len(),
                         missing,
-                        n,
+                        n: served,
                         waited_ms: started.elapsed().as_millis() as u64,
                     });
                 }
@@ -246,16 +338,48 @@ impl IoxPlantLink {
         }
     }
 
+    /// Whether the startup barrier looks at drone j's share service here: j is served
+    /// here, or this link publishes j's shares in its place.
+    fn share_checked(&self, j: usize) -> bool {
+        self.served[j] || self.proxy_share_pubs[j].is_some()
+    }
+
+    /// Whether drone `j` is served here and has a neighbour served elsewhere (this
+    /// link then subscribes to its shares).
+    fn bridged(&self, j: usize) -> bool {
+        self.served[j] && self.topology.neighbours[j].iter().any(|&k| !self.served[k])
+    }
+
+    /// Subscribers drone j's share service must have here: its neighbours served here,
+    /// and this link when j's shares cross to another host.
+    fn share_subscribers_expected(&self, j: usize) -> usize {
+        let local = self.topology.neighbours[j]
+            .iter()
+            .filter(|&&k| self.served[k])
+            .count();
+        local + usize::from(self.bridged(j))
+    }
+
     fn counts_complete(&self, shares: &[Option<PsFactory<Share>>]) -> bool {
         let n = self.topology.n();
+        let share_ok = |j: usize| {
+            shares[j].as_ref().is_some_and(|f| {
+                let d = f.dynamic_config();
+                d.number_of_publishers() == 1
+                    && d.number_of_subscribers() == self.share_subscribers_expected(j)
+            })
+        };
         (0..n).all(|i| {
-            self.sensors[i].dynamic_config().number_of_subscribers() == 1
-                && self.commands[i].dynamic_config().number_of_publishers() == 1
-                && shares[i].as_ref().is_some_and(|f| {
-                    let d = f.dynamic_config();
-                    d.number_of_publishers() == 1
-                        && d.number_of_subscribers() == self.topology.neighbours[i].len()
-                })
+            if !self.served[i] {
+                return !self.share_checked(i) || share_ok(i);
+            }
+            self.sensors[i]
+                .as_ref()
+                .is_some_and(|f| f.dynamic_config().number_of_subscribers() == 1)
+                && self.commands[i]
+                    .as_ref()
+                    .is_some_and(|f| f.dynamic_config().number_of_publishers() == 1)
+                && share_ok(i)
         })
     }
 
@@ -267,6 +391,7 @@ impl IoxPlantLink {
         shares: &[Option<PsFactory<Share>>],
     ) -> Result<(Vec<usize>, Vec<Option<u128>>, Vec<Option<i32>>)> {
         let n = self.topology.n();
+        let own_node = self.node.id().value();
         let nodes = list_nodes(&self.cfg, true)?;
         let mut node_of: Vec<Option<&NodeEntry>> = vec![None; n];
         for e in nodes.iter().filter(|e| e.alive) {
@@ -290,32 +415,46 @@ impl IoxPlantLink {
                 |e| format!("node {:?} (pid {:?})", e.name, e.pid),
             )
         };
-        let mut ready: Vec<bool> = node_of.iter().map(|e| e.is_some()).collect();
+        let mut ready: Vec<bool> = (0..n)
+            .map(|i| !self.served[i] || node_of[i].is_some())
+            .collect();
         let is_own = |i: usize, id: u128| node_of[i].is_some_and(|e| e.id == id);
 
         for (i, r) in ready.iter_mut().enumerate() {
+            let (Some(sensor), Some(command)) = (&self.sensors[i], &self.commands[i]) else {
+                continue;
+            };
             let mut ok = false;
-            self.sensors[i].dynamic_config().list_subscribers(|d| {
+            sensor.dynamic_config().list_subscribers(|d| {
                 ok |= is_own(i, d.node_id.value());
                 CallbackProgression::Continue
             });
             let mut cmd = false;
-            self.commands[i].dynamic_config().list_publishers(|d| {
+            command.dynamic_config().list_publishers(|d| {
                 cmd |= is_own(i, d.node_id.value());
                 CallbackProgression::Continue
             });
             *r &= ok && cmd;
         }
-        // Share services: exactly the publisher's graph neighbours subscribe.
+        // Share services: exactly the publisher's graph neighbours subscribe (those
+        // served here, and this link for the edges that leave the host).
         let mut subscribed = vec![Vec::<usize>::new(); n];
         for (j, f) in shares.iter().enumerate() {
+            if !self.share_checked(j) {
+                continue;
+            }
             let Some(f) = f else {
                 ready[j] = false;
                 continue;
             };
             let mut own_pub = false;
             f.dynamic_config().list_publishers(|d| {
-                own_pub |= is_own(j, d.node_id.value());
+                let id = d.node_id.value();
+                own_pub |= if self.served[j] {
+                    is_own(j, id)
+                } else {
+                    id == own_node
+                };
                 CallbackProgression::Continue
             });
             ready[j] &= own_pub;
@@ -334,6 +473,7 @@ impl IoxPlantLink {
                             self.topology.neighbours[j]
                         ))
                     }
+                    None if id == own_node && self.bridged(j) => {}
                     None => {
                         stranger = Some(format!(
                             "{} subscribes to drone {j}'s share service {} and is no drone of \
@@ -353,10 +493,13 @@ impl IoxPlantLink {
             }
         }
         for (i, subs) in subscribed.iter_mut().enumerate() {
+            if !self.served[i] {
+                continue;
+            }
             subs.sort_unstable();
             ready[i] &= *subs == self.topology.neighbours[i];
         }
-        let missing: Vec<usize> = (0..n).filter(|&i| !ready[i]).collect();
+        let missing: Vec<usize> = (0..n).filter(|&i| self.served[i] && !ready[i]).collect();
         Ok((
             missing,
             node_of.iter().map(|e| e.map(|e| e.id)).collect(),
@@ -364,13 +507,53 @@ impl IoxPlantLink {
         ))
     }
 
+    /// Multi-host bridging: publish, in this domain, the shares of drones served on
+    /// other hosts to their neighbours served here. Shares of drones without a
+    /// neighbour here are skipped. Call it before the frames of the next tick go out,
+    /// so the lockstep's ordering (docs/design.md §2.2) holds across hosts.
+    pub fn publish_remote_shares(&mut self, shares: &[Share]) -> Result<(), TransportError> {
+        for s in shares {
+            let j = s.drone as usize;
+            if let Some(Some(p)) = self.proxy_share_pubs.get(j) {
+                p.send_copy(*s)
+                    .map_err(|e| transport_err(&format!("bridging the share of drone {j}"), e))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Multi-host bridging: append every share that a drone served here with a
+    /// neighbour elsewhere has published since the last call.
+    pub fn drain_bridged_shares(&mut self, out: &mut Vec<Share>) -> Result<(), TransportError> {
+        for (j, sub) in &self.bridged_share_subs {
+            loop {
+                match sub.receive() {
+                    Ok(Some(s)) if s.drone as usize == *j => out.push(*s),
+                    Ok(Some(_)) => {}
+                    Ok(None) => break,
+                    Err(e) => {
+                        return Err(transport_err(
+                            &format!("receiving drone {j}'s share for another host"),
+                            e,
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Poll the command subscribers of the drones still missing.
     fn poll(&mut self, commands: &mut [Command]) -> Result<(), TransportError> {
         let subs = &self.command_subs;
         self.answers.poll_missing(commands, |i, tick| {
             let mut answer = None;
+            // A drone served elsewhere never answers here (the caller does not ask).
+            let Some(sub) = &subs[i] else {
+                return Ok(None);
+            };
             loop {
-                match subs[i].receive() {
+                match sub.receive() {
                     // Select by tick stamp: a late answer of an earlier tick (a drone
                     // once declared lost) is dropped, never taken as "the latest".
                     Ok(Some(s)) if s.tick == tick && s.drone as usize == i => answer = Some(*s),
@@ -403,6 +586,9 @@ impl IoxPlantLink {
 
     fn stop_frames(&mut self, tick: u64) {
         for (i, p) in self.sensor_pubs.iter().enumerate() {
+            let Some(p) = p else {
+                continue;
+            };
             // A drone without a subscriber any more is gone already.
             if let Ok(k) = p.send_copy(SensorFrame::stop(tick, i as u32))
                 && k > 0
@@ -421,7 +607,11 @@ impl IoxPlantLink {
             let left: Vec<usize> = which
                 .iter()
                 .copied()
-                .filter(|&i| self.sensors[i].dynamic_config().number_of_subscribers() > 0)
+                .filter(|&i| {
+                    self.sensors[i]
+                        .as_ref()
+                        .is_some_and(|f| f.dynamic_config().number_of_subscribers() > 0)
+                })
                 .collect();
             if left.is_empty() || started.elapsed() >= bound {
                 return left;
@@ -471,7 +661,13 @@ impl IoxPlantLink {
         let mut unanswerable = 0;
         for f in frames {
             let i = f.drone as usize;
-            match self.sensor_pubs[i].send_copy(*f) {
+            let Some(Some(publisher)) = self.sensor_pubs.get(i) else {
+                return Err(TransportError::Malformed {
+                    what: format!("the frame of drone {i}"),
+                    detail: format!("drone {i} is not served by this plant link"),
+                });
+            };
+            match publisher.send_copy(*f) {
                 // Nobody will answer it: the drone is declared lost in `collect`.
                 Ok(0) => {
                     self.unreachable[i] = true;
@@ -561,7 +757,9 @@ impl IoxPlantLink {
         // Every drone still connected gets a stop frame, lost ones included, so a drone
         // declared lost but still running exits too.
         self.stop_frames(tick);
-        let which: Vec<usize> = (0..alive.len()).filter(|&i| alive[i]).collect();
+        let which: Vec<usize> = (0..alive.len())
+            .filter(|&i| alive[i] && self.served.get(i).copied().unwrap_or(false))
+            .collect();
         let left = self.wait_exit(&which, self.timeouts.finish);
         if left.is_empty() {
             Ok(())

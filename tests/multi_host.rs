@@ -1,0 +1,345 @@
+//! The process swarm over several "hosts" on this machine (docs/multi-host.md): each
+//! host its own iceoryx2 domain (prefix, root, bell), nothing shared between them but
+//! the Zenoh connection on loopback. Behind the `multi-host` feature; without it, the
+//! request is refused with exit status 2.
+
+mod common;
+
+use std::io::Read;
+use std::path::Path;
+#[cfg(feature = "multi-host")]
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use common::*;
+
+/// A free TCP port on loopback (bound, read, released).
+#[cfg(feature = "multi-host")]
+fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a loopback port");
+    l.local_addr().expect("its address").port()
+}
+
+/// A hosts file of `hosts` hosts on loopback, every host but 0 under its own
+/// iceoryx2 root inside `base`.
+#[cfg(feature = "multi-host")]
+fn hosts_file(hosts: usize, base: &Path) -> swarmshow::hosts::HostsFile {
+    let mut file = swarmshow::hosts::HostsFile::loopback(hosts, free_port());
+    for (h, spec) in file.hosts.iter_mut().enumerate().skip(1) {
+        spec.iox_root = Some(base.join(format!("iox-h{h}")));
+    }
+    file
+}
+
+/// Everything with `prefix` in /dev/shm or under `root` (recursively).
+#[cfg(feature = "multi-host")]
+fn files_with(prefix: &str, root: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![PathBuf::from("/dev/shm"), root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let path = e.path();
+            if e.file_name().to_string_lossy().contains(prefix) {
+                out.push(path.clone());
+            }
+            if d != Path::new("/dev/shm") && path.is_dir() {
+                stack.push(path);
+            }
+        }
+    }
+    out
+}
+
+/// Nothing of any host's domain is left in shared memory or its iceoryx2 root.
+#[cfg(feature = "multi-host")]
+fn assert_no_domain_leftovers(run: &str, file: &swarmshow::hosts::HostsFile) {
+    assert_no_leftovers(run);
+    for (h, spec) in file.hosts.iter().enumerate().skip(1) {
+        let root = spec.iox_root.clone().expect("own root");
+        let left = files_with(&format!("swarmshow_{run}-h{h}_"), &root);
+        assert!(
+            left.is_empty(),
+            "host {h} left shared memory behind: {left:?}"
+        );
+    }
+}
+
+#[cfg(feature = "multi-host")]
+mod flying {
+    use super::*;
+    use swarmshow::hosts::Placement;
+    use swarmshow::launch::{LaunchOptions, launch};
+    use swarmshow::transport::Layout;
+    use swarmshow::transport::iox::Topology;
+
+    /// Fly `scenario` over `hosts` hosts and sequentially; the same hash, every drone
+    /// flown, nothing left on any domain, and bytes crossed hosts.
+    fn same_as_one_host(tag: &str, hosts: usize, n: usize) {
+        let run = run_id(tag);
+        let base = scratch(&run);
+        let file = hosts_file(hosts, &base);
+        let scenario = tiny(300)
+            .with_generated_swarm(n)
+            .expect("a generated swarm");
+        let topology = Topology::of(&scenario);
+        let placement = Placement::for_hosts(&file, &topology.neighbours).expect("placement");
+        assert!(
+            placement.cut_edges(&topology.neighbours) > 0,
+            "the split must cut edges, or no share crosses hosts"
+        );
+        if hosts == 3 {
+            // Shares between hosts 1 and 2 then travel through host 0.
+            assert!(
+                placement
+                    .cut_between(&topology.neighbours)
+                    .iter()
+                    .any(|&(a, b, k)| (a, b) == (1, 2) && k > 0),
+                "hosts 1 and 2 must share edges: {:?}",
+                placement.cut_between(&topology.neighbours)
+            );
+        }
+        let r2 = run.clone();
+        let (flown, reference) = watchdog(&run, Duration::from_secs(240), move || {
+            let mut opts = LaunchOptions::new(scenario.clone());
+            opts.run_id = Some(r2.clone());
+            opts.out = Some(base.join("hosts"));
+            opts.bin_dir = Some(bin_dir());
+            opts.hosts = Some(file.clone());
+            opts.timeout = Some(bound(Duration::from_secs(60)));
+            let flown = launch(&opts).expect("the multi-host run flies");
+            let mut seq = LaunchOptions::new(scenario);
+            seq.layout = Layout::Sequential;
+            seq.out = Some(base.join("sequential"));
+            let reference = launch(&seq).expect("the sequential run flies");
+            (flown, reference)
+        });
+        assert_eq!(flown.summary.drones as usize, n);
+        assert_eq!(
+            flown.summary.hash, reference.summary.hash,
+            "{hosts} hosts must fly as one"
+        );
+        assert!(flown.summary.unscheduled_losses.is_empty());
+        assert!(flown.leftovers.is_empty(), "{:?}", flown.leftovers);
+        let stats = flown.stats.expect("processes.json");
+        let bridge = stats.bridge.expect("bridge statistics");
+        assert_eq!(bridge.hosts, hosts);
+        assert_eq!(bridge.cut_edges, placement.cut_edges(&topology.neighbours));
+        assert!(bridge.bytes_down_per_tick > 0.0 && bridge.bytes_up_per_tick > 0.0);
+        // The launcher started the plant, host 0's drones and one agent per other host.
+        let agents = flown
+            .processes
+            .iter()
+            .filter(|p| p.name.starts_with("host "))
+            .count();
+        assert_eq!(agents, hosts - 1);
+        assert_eq!(
+            flown.processes.len(),
+            1 + (hosts - 1) + placement.drones_on(0).len()
+        );
+        let r = run.clone();
+        let f = hosts_file_of(&flown.dir);
+        assert_no_domain_leftovers(&r, &f);
+    }
+
+    /// The hosts file the run directory holds.
+    fn hosts_file_of(dir: &Path) -> swarmshow::hosts::HostsFile {
+        swarmshow::hosts::HostsFile::load(&dir.join("hosts.toml")).expect("hosts.toml")
+    }
+
+    #[test]
+    fn two_hosts_fly_16_drones_as_one_host() {
+        same_as_one_host("mh2", 2, 16);
+    }
+
+    /// Three hosts: the shares between hosts 1 and 2 go through host 0.
+    #[test]
+    fn three_hosts_fly_24_drones_as_one_host() {
+        same_as_one_host("mh3", 3, 24);
+    }
+}
+
+/// Start `swarmshow launch` on a file-backed scenario with `args`; returns the child.
+fn launch_cli(test_run: &str, config: &Path, out: &Path, args: &[&str]) -> std::process::Child {
+    Command::new(swarmshow_exe())
+        .arg("launch")
+        .arg(config)
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .env("SWARMSHOW_TEST_LAUNCH_RUN", test_run)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start swarmshow launch")
+}
+
+/// The live children of `parent` whose arguments contain `word`.
+#[cfg(feature = "multi-host")]
+fn children_with(parent: i32, word: &str) -> Vec<i32> {
+    let Ok(dir) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for e in dir.flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+            continue;
+        };
+        let ppid = stat
+            .rsplit(')')
+            .next()
+            .and_then(|r| r.split_whitespace().nth(1))
+            .and_then(|p| p.parse::<i32>().ok());
+        if ppid == Some(parent) && cmdline(pid).is_some_and(|a| a.iter().any(|x| x == word)) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+#[cfg(feature = "multi-host")]
+#[test]
+fn killing_a_hosts_agent_loses_its_drones_and_the_run_completes() {
+    let run = run_id("mhkill");
+    let base = scratch(&run);
+    let file = hosts_file(2, &base);
+    let hosts_path = base.join("hosts.toml");
+    std::fs::write(&hosts_path, file.to_toml()).expect("write hosts.toml");
+    let config = base.join("tiny.toml");
+    std::fs::write(&config, tiny_toml(4000)).expect("write the scenario");
+    let out = base.join("run");
+    let r2 = run.clone();
+    let (status, stdout, stderr, host1) = watchdog(&run, Duration::from_secs(300), move || {
+        let mut child = launch_cli(
+            &r2,
+            &config,
+            &out,
+            &[
+                "--drones",
+                "16",
+                "--hosts",
+                hosts_path.to_str().expect("utf-8"),
+            ],
+        );
+        let launcher = child.id() as i32;
+        let mut agent = Vec::new();
+        wait_until("host 1's agent", Duration::from_secs(60), || {
+            agent = children_with(launcher, "host-agent");
+            !agent.is_empty()
+        });
+        let agent = agent[0];
+        // Its drones, by their domain's run id, once the flight is under way.
+        let run_id = arg_after(&cmdline(agent).expect("agent alive"), "--run").expect("--run");
+        let domain = format!("{run_id}-h1");
+        let partial = out.join("log.bin.partial");
+        wait_until(
+            "the flight to be under way",
+            Duration::from_secs(120),
+            || std::fs::metadata(&partial).is_ok_and(|m| m.len() > 200_000),
+        );
+        let drones = run_pids(&domain);
+        assert_eq!(
+            drones.len(),
+            8,
+            "host 1 flies 8 drone processes: {drones:?}"
+        );
+        // SAFETY: kill(2) on the agent this test's launcher started (its child).
+        unsafe {
+            libc::kill(agent, libc::SIGKILL);
+        }
+        let status = wait_child(&mut child, "swarmshow launch", Duration::from_secs(120));
+        let mut stdout = String::new();
+        let _ = child
+            .stdout
+            .take()
+            .expect("piped")
+            .read_to_string(&mut stdout);
+        let mut stderr = String::new();
+        let _ = child
+            .stderr
+            .take()
+            .expect("piped")
+            .read_to_string(&mut stderr);
+        // The agent's drones are gone too (they follow their parent).
+        wait_until("host 1's drones to exit", Duration::from_secs(10), || {
+            drones
+                .iter()
+                .all(|&p| !pid_exists(p) || cmdline(p).is_none())
+        });
+        (status, stdout, stderr, run_id)
+    });
+    assert_eq!(
+        status.code(),
+        Some(3),
+        "a lost host is an unscheduled loss: exit 3\nstdout:\n{stdout}\nstderr:\n{stderr}"
+    );
+    let dir = base.join("run");
+    let summary: swarmshow::analysis::Summary = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("summary.json")).expect("summary.json"),
+    )
+    .expect("summary parses");
+    let file = swarmshow::hosts::HostsFile::load(&dir.join("hosts.toml")).expect("hosts.toml");
+    let topology = swarmshow::transport::iox::Topology::of(
+        &swarmshow::config::Scenario::load(&dir.join("scenario.toml")).expect("scenario"),
+    );
+    let placement =
+        swarmshow::hosts::Placement::for_hosts(&file, &topology.neighbours).expect("placement");
+    let mut lost = summary.unscheduled_losses.clone();
+    lost.sort_unstable();
+    let expected: Vec<u32> = placement.drones_on(1).iter().map(|&i| i as u32).collect();
+    assert_eq!(lost, expected, "exactly host 1's drones are lost");
+    // All at one tick, and the run went on to its end.
+    let ticks: Vec<u64> = summary
+        .events
+        .iter()
+        .filter(|e| e.kind == swarmshow::log::EventKind::DroneLost)
+        .map(|e| e.tick)
+        .collect();
+    assert_eq!(ticks.len(), 8, "{:?}", summary.events);
+    assert!(ticks.iter().all(|&t| t == ticks[0]), "one tick: {ticks:?}");
+    assert!(ticks[0] > 0 && ticks[0] < summary.ticks);
+    assert_eq!(summary.ticks, 4000);
+    assert!(stderr.contains("host 1"), "{stderr}");
+    assert_no_domain_leftovers(&host1, &file);
+}
+
+#[cfg(not(feature = "multi-host"))]
+#[test]
+fn hosts_need_the_multi_host_feature() {
+    let run = run_id("nomh");
+    let base = scratch(&run);
+    let config = base.join("tiny.toml");
+    std::fs::write(&config, tiny_toml(50)).expect("write the scenario");
+    let hosts = base.join("hosts.toml");
+    std::fs::write(
+        &hosts,
+        "[[host]]\nname = \"a\"\nlisten = \"tcp/127.0.0.1:17999\"\n[[host]]\nname = \"b\"\n",
+    )
+    .expect("write hosts.toml");
+    let mut child = launch_cli(
+        &run,
+        &config,
+        &base.join("run"),
+        &["--hosts", hosts.to_str().expect("utf-8")],
+    );
+    let status = wait_child(&mut child, "swarmshow launch", Duration::from_secs(60));
+    let mut stderr = String::new();
+    let _ = child
+        .stderr
+        .take()
+        .expect("piped")
+        .read_to_string(&mut stderr);
+    assert_eq!(status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--features multi-host"), "{stderr}");
+    assert!(
+        !base.join("run").join("log.bin").exists(),
+        "nothing is flown"
+    );
+}
