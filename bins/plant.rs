@@ -82,6 +82,10 @@ fn run(args: Args) -> Result<()> {
     let Some(dir) = args.dir else {
         bail!("--dir RUN_DIR is required")
     };
+    if args.hosts {
+        // Host 0's iceoryx2 root, for the plant (no thread runs yet).
+        swarmshow::bridge::adopt_host_root(&dir, 0)?;
+    }
     let opts = PlantProcessOptions {
         run_id: run_id.clone(),
         dir: dir.clone(),

@@ -467,6 +467,8 @@ fn host_agent(run: String, host: usize, dir: PathBuf, startup_timeout_ms: u64) -
     use swarmshow::bridge::agent::{HostAgentOptions, run_host_agent};
     // A killed launcher must not leave the agent (and so its drones) running.
     swarmshow::launch::terminate_with_parent();
+    // This host's iceoryx2 root, for the agent and its drones (no thread runs yet).
+    swarmshow::bridge::adopt_host_root(&dir, host)?;
     let opts = HostAgentOptions {
         run_id: run.clone(),
         host,

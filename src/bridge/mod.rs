@@ -247,6 +247,43 @@ pub fn host_of_key(key: &str, run_id: &str, kind: &str) -> Option<usize> {
 /// same on every host).
 pub const HOSTS_FILE: &str = "hosts.toml";
 
+/// Make this process use `host`'s iceoryx2 root from the run directory's hosts file:
+/// set [`crate::transport::iox::ROOT_VAR`] (which `run_config` and every child
+/// process read) when the file gives one. An environment that already names a different
+/// root is refused. Call it before any thread starts (it changes the environment).
+pub fn adopt_host_root(dir: &std::path::Path, host: usize) -> Result<(), BridgeError> {
+    let path = dir.join(HOSTS_FILE);
+    let hosts =
+        crate::hosts::HostsFile::load(&path).map_err(|e| BridgeError::Hosts(e.to_string()))?;
+    let Some(spec) = hosts.hosts.get(host) else {
+        return Err(BridgeError::Hosts(format!(
+            "{}: no host {host}; its hosts are 0..={}",
+            path.display(),
+            hosts.hosts.len().saturating_sub(1)
+        )));
+    };
+    let Some(root) = &spec.iox_root else {
+        return Ok(());
+    };
+    let var = crate::transport::iox::ROOT_VAR;
+    match std::env::var_os(var) {
+        Some(v) if !v.is_empty() && std::path::Path::new(&v) != root.as_path() => {
+            Err(BridgeError::Hosts(format!(
+                "{}: host {host}'s iox_root is {}, but {var} = {}",
+                path.display(),
+                root.display(),
+                std::path::Path::new(&v).display()
+            )))
+        }
+        _ => {
+            // SAFETY: called by the binaries before they start any thread, so nothing
+            // reads the environment concurrently.
+            unsafe { std::env::set_var(var, root) };
+            Ok(())
+        }
+    }
+}
+
 /// A multi-host run as every host sees it: the hosts, the placement, the routes.
 #[derive(Debug, Clone)]
 pub struct HostsRun {
