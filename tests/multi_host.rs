@@ -76,9 +76,15 @@ mod flying {
     use swarmshow::transport::Layout;
     use swarmshow::transport::iox::Topology;
 
-    /// Fly `scenario` over `hosts` hosts and sequentially; the same hash, every drone
-    /// flown, nothing left on any domain, and bytes crossed hosts.
-    fn same_as_one_host(tag: &str, hosts: usize, n: usize) {
+    /// Fly a generated swarm of `n` over `hosts` hosts and sequentially, with the
+    /// faults `faults(placement)` scheduled; the same hash, nothing left on any domain,
+    /// and bytes crossed hosts. Returns the multi-host run's summary.
+    fn same_as_one_host(
+        tag: &str,
+        hosts: usize,
+        n: usize,
+        faults: impl FnOnce(&Placement) -> Vec<swarmshow::faults::Fault>,
+    ) -> swarmshow::analysis::Summary {
         let run = run_id(tag);
         let base = scratch(&run);
         let file = hosts_file(hosts, &base);
@@ -87,6 +93,10 @@ mod flying {
             .expect("a generated swarm");
         let topology = Topology::of(&scenario);
         let placement = Placement::for_hosts(&file, &topology.neighbours).expect("placement");
+        let faults = faults(&placement);
+        let scenario = scenario
+            .edited(|s| s.faults.extend(faults))
+            .expect("the faults are valid");
         assert!(
             placement.cut_edges(&topology.neighbours) > 0,
             "the split must cut edges, or no share crosses hosts"
@@ -118,6 +128,7 @@ mod flying {
             (flown, reference)
         });
         assert_eq!(flown.summary.drones as usize, n);
+        assert_eq!(flown.summary.events, reference.summary.events);
         assert_eq!(
             flown.summary.hash, reference.summary.hash,
             "{hosts} hosts must fly as one"
@@ -140,9 +151,9 @@ mod flying {
             flown.processes.len(),
             1 + (hosts - 1) + placement.drones_on(0).len()
         );
-        let r = run.clone();
         let f = hosts_file_of(&flown.dir);
-        assert_no_domain_leftovers(&r, &f);
+        assert_no_domain_leftovers(&run, &f);
+        flown.summary
     }
 
     /// The hosts file the run directory holds.
@@ -152,13 +163,46 @@ mod flying {
 
     #[test]
     fn two_hosts_fly_16_drones_as_one_host() {
-        same_as_one_host("mh2", 2, 16);
+        let s = same_as_one_host("mh2", 2, 16, |_| Vec::new());
+        assert!(s.events.is_empty(), "{:?}", s.events);
     }
 
     /// Three hosts: the shares between hosts 1 and 2 go through host 0.
     #[test]
     fn three_hosts_fly_24_drones_as_one_host() {
-        same_as_one_host("mh3", 3, 24);
+        same_as_one_host("mh3", 3, 24, |_| Vec::new());
+    }
+
+    /// Scheduled faults on the far side of the bridge fly as on one host: a crash of a
+    /// host 1 drone (lost at its tick, no unscheduled loss) and 30 % packet loss on
+    /// every link, the cut ones included.
+    #[test]
+    fn faults_across_hosts_fly_as_on_one_host() {
+        use swarmshow::faults::Fault;
+        let mut crashed = 0;
+        let s = same_as_one_host("mhfault", 2, 16, |p| {
+            crashed = p.drones_on(1)[2];
+            vec![
+                Fault::Crash {
+                    drone: crashed,
+                    tick: 120,
+                },
+                Fault::PacketLoss {
+                    p: 0.3,
+                    from: None,
+                    to: None,
+                    both: false,
+                    ticks: None,
+                },
+            ]
+        });
+        let lost: Vec<_> = s
+            .events
+            .iter()
+            .filter(|e| e.kind == swarmshow::log::EventKind::DroneLost)
+            .map(|e| (e.drone, e.tick))
+            .collect();
+        assert_eq!(lost, vec![(Some(crashed as u32), 120)], "{:?}", s.events);
     }
 }
 

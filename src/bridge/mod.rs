@@ -308,6 +308,16 @@ impl HostsRun {
     pub fn new(hosts: crate::hosts::HostsFile, topology: &Topology) -> Result<Self, BridgeError> {
         let placement = Placement::for_hosts(&hosts, &topology.neighbours)
             .map_err(|e| BridgeError::Hosts(e.to_string()))?;
+        // A host without drones would have nothing to fly and nothing to wait for.
+        if let Some(h) = (0..placement.hosts()).find(|&h| placement.drones_on(h).is_empty()) {
+            return Err(BridgeError::Hosts(format!(
+                "host {h} ({}) gets no drones: {} drones over {} hosts; give every host at \
+                 least one (fewer hosts, or `drones = …` per host)",
+                hosts.hosts[h].name,
+                topology.n(),
+                placement.hosts()
+            )));
+        }
         let routes = Routes::new(&placement, topology);
         Ok(Self {
             hosts,
@@ -488,6 +498,28 @@ mod tests {
         assert_eq!(host_of_key(&up_key("r12", 3), "r1", "up"), None);
         assert_eq!(domain_id("r1", 0), "r1");
         assert_eq!(domain_id("r1", 2), "r1-h2");
+    }
+
+    #[test]
+    fn a_host_without_drones_is_refused() {
+        let topology = Topology {
+            neighbours: vec![vec![1], vec![0, 2], vec![1]],
+        };
+        let ok = HostsRun::new(crate::hosts::HostsFile::loopback(3, 17000), &topology);
+        assert_eq!(
+            ok.expect("3 drones on 3 hosts")
+                .placement
+                .drones_on(2)
+                .len(),
+            1
+        );
+        let err = HostsRun::new(crate::hosts::HostsFile::loopback(4, 17000), &topology)
+            .expect_err("4 hosts for 3 drones")
+            .to_string();
+        assert!(
+            err.contains("host 3") && err.contains("gets no drones"),
+            "{err}"
+        );
     }
 
     #[test]

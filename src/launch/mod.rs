@@ -411,20 +411,8 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
         });
     }
 
-    let bin_dir = find_bin_dir(opts.bin_dir.as_deref())?;
-    let run_id = match &opts.run_id {
-        Some(id) => id.clone(),
-        None => new_run_id(),
-    };
-    iox::validate_run_id(&run_id)?;
-    iox::raise_file_limit(scenario.n())?;
-    let dir = match &opts.plan {
-        Some(plan) => RunDir::create(&out, &scenario, plan)?,
-        None => prepare_run_dir(&scenario, &out, opts.progress)?,
-    };
-    // The hosts of a multi-host run: where each drone flies, each host's iceoryx2
-    // domain (run id and root), and the hosts file every host reads from the run
-    // directory.
+    // The hosts of a multi-host run: where each drone flies and each host's iceoryx2
+    // domain (run id and root); checked before anything is planned or written.
     let hosts = match &opts.hosts {
         Some(file) => {
             let topology = crate::transport::iox::Topology::of(&scenario);
@@ -434,12 +422,16 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
                 "placement: {}",
                 run.placement.describe(&topology.neighbours, &names)
             );
-            let path = dir.dir.join(crate::bridge::HOSTS_FILE);
-            crate::run::write_atomic(&path, file.to_toml().as_bytes())?;
             Some(run)
         }
         None => None,
     };
+    let bin_dir = find_bin_dir(opts.bin_dir.as_deref())?;
+    let run_id = match &opts.run_id {
+        Some(id) => id.clone(),
+        None => new_run_id(),
+    };
+    iox::validate_run_id(&run_id)?;
     let domains: Vec<(String, Option<PathBuf>)> = match &hosts {
         Some(run) => run
             .hosts
@@ -450,13 +442,24 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
             .collect(),
         None => vec![(run_id.clone(), iox::env_root()?)],
     };
-    for (domain, root) in &domains {
+    for (domain, _) in &domains {
         iox::validate_run_id(domain).map_err(|e| {
             invalid(
                 "--run",
                 format!("{e} (host domains add '-h<host>' to the run id)"),
             )
         })?;
+    }
+    iox::raise_file_limit(scenario.n())?;
+    let dir = match &opts.plan {
+        Some(plan) => RunDir::create(&out, &scenario, plan)?,
+        None => prepare_run_dir(&scenario, &out, opts.progress)?,
+    };
+    if let Some(run) = &hosts {
+        let path = dir.dir.join(crate::bridge::HOSTS_FILE);
+        crate::run::write_atomic(&path, run.hosts.to_toml().as_bytes())?;
+    }
+    for (domain, root) in &domains {
         // A previous, killed run of this id may have left stale resources.
         iox::cleanup_run_at(domain, root.as_deref())?;
     }
