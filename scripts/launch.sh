@@ -107,7 +107,7 @@ for i in $ids; do
         2> >(sed -u "s/^/[drone $i] /" >&2) &
     pids+=($!)
 done
-echo "launch.sh: run $run: plant pid ${pids[0]}, $drones drones, directory $dir" >&2
+echo "launch.sh: run $run: plant pid ${pids[0]}, $((${#pids[@]} - 1)) of its $drones drones here, directory $dir" >&2
 if [[ -n $hosts ]]; then
     echo "launch.sh: now copy $dir to every other host and run there, for each host h:" >&2
     echo "  SWARMSHOW_RUN_ID=$run HOSTS=$hosts HOST=h scripts/launch.sh - - $dir" >&2
