@@ -178,7 +178,7 @@ impl BridgedPlantLink {
         let drones: Vec<usize> = (0..routes.n())
             .filter(|&i| routes.host_of(i) == host && alive[i] && !self.answered[i])
             .collect();
-        if self.host_up[host] {
+        if !drones.is_empty() {
             eprintln!(
                 "host {host} ({}) {why}: its drones {} are lost",
                 self.hosts.name(host),
