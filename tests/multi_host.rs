@@ -225,27 +225,10 @@ fn launch_cli(test_run: &str, config: &Path, out: &Path, args: &[&str]) -> std::
 /// The live children of `parent` whose arguments contain `word`.
 #[cfg(feature = "multi-host")]
 fn children_with(parent: i32, word: &str) -> Vec<i32> {
-    let Ok(dir) = std::fs::read_dir("/proc") else {
-        return Vec::new();
-    };
-    let mut out = Vec::new();
-    for e in dir.flatten() {
-        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) else {
-            continue;
-        };
-        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
-            continue;
-        };
-        let ppid = stat
-            .rsplit(')')
-            .next()
-            .and_then(|r| r.split_whitespace().nth(1))
-            .and_then(|p| p.parse::<i32>().ok());
-        if ppid == Some(parent) && cmdline(pid).is_some_and(|a| a.iter().any(|x| x == word)) {
-            out.push(pid);
-        }
-    }
-    out
+    children_of(parent)
+        .into_iter()
+        .filter(|&pid| cmdline(pid).is_some_and(|a| a.iter().any(|x| x == word)))
+        .collect()
 }
 
 #[cfg(feature = "multi-host")]

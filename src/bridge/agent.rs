@@ -97,7 +97,7 @@ pub fn run_host_agent(opts: &HostAgentOptions) -> Result<AgentReport, LaunchErro
         WaitPolicy::plant().with_env(true)?,
         timeouts,
     )?;
-    let net = Net::open_agent(&opts.run_id, opts.host, &run.hosts, scenario.n())?;
+    let net = Net::open(&opts.run_id, opts.host, &run.hosts, scenario.n())?;
 
     let mut children = Children::with_capacity(mine.len());
     let dir_arg = dir.dir.display().to_string();

@@ -97,71 +97,11 @@ fn config(hosts: &HostsFile, host: usize) -> Result<Config, BridgeError> {
 }
 
 impl Net {
-    /// Host 0's session: a publisher of [`Down`] per other host, a subscriber to every
-    /// host's [`Up`], and a watch on the other hosts' liveliness.
-    pub(crate) fn open_plant(
-        run: &str,
-        hosts: &HostsFile,
-        n_drones: usize,
-    ) -> Result<Self, BridgeError> {
-        let h = hosts.hosts.len();
-        let session = zenoh::open(config(hosts, 0)?)
-            .wait()
-            .map_err(zerr("opening host 0's Zenoh session"))?;
-        let (tx, rx) = unbounded();
-        let traffic = Arc::new(Traffic::default());
-        let limit = super::max_message_bytes(n_drones);
-        let mut subscribers = Vec::new();
-        {
-            let (tx, traffic, run) = (tx.clone(), traffic.clone(), run.to_string());
-            subscribers.push(
-                session
-                    .declare_subscriber(format!("swarmshow/{run}/up/*"))
-                    .callback(move |s: Sample| {
-                        let Some(host) = host_of_key(s.key_expr().as_str(), &run, "up") else {
-                            return;
-                        };
-                        let bytes = s.payload().to_bytes();
-                        traffic
-                            .received
-                            .fetch_add(bytes.len() as u64, Ordering::Relaxed);
-                        let _ = tx.send(match decode::<Up>(&bytes, &run, host, limit) {
-                            Ok(msg) => Inbound::Up { host, msg },
-                            Err(e) => Inbound::Bad(e),
-                        });
-                    })
-                    .wait()
-                    .map_err(zerr("subscribing to the agents' messages"))?,
-            );
-        }
-        subscribers.push(watch_liveliness(
-            &session,
-            run,
-            &format!("swarmshow/{run}/alive/*"),
-            tx,
-        )?);
-        let mut publishers = Vec::new();
-        for to in 1..h {
-            publishers.push((to, publisher(&session, down_key(run, to))?));
-        }
-        let token = session
-            .liveliness()
-            .declare_token(alive_key(run, 0))
-            .wait()
-            .map_err(zerr("declaring host 0's liveliness"))?;
-        Ok(Self {
-            publishers,
-            _subscribers: subscribers,
-            _token: token,
-            rx,
-            traffic,
-            session,
-        })
-    }
-
-    /// Host `host`'s (≥ 1) session: a subscriber to its [`Down`] messages, a
-    /// publisher of its [`Up`] messages, and a watch on host 0's liveliness.
-    pub(crate) fn open_agent(
+    /// Host `host`'s session. Host 0: a publisher of [`Down`] per other host, a
+    /// subscriber to every host's [`Up`], and a watch on the other hosts' liveliness.
+    /// Host h ≥ 1: a subscriber to its [`Down`] messages, a publisher of its [`Up`]
+    /// messages, and a watch on host 0's liveliness.
+    pub(crate) fn open(
         run: &str,
         host: usize,
         hosts: &HostsFile,
@@ -169,40 +109,62 @@ impl Net {
     ) -> Result<Self, BridgeError> {
         let session = zenoh::open(config(hosts, host)?)
             .wait()
-            .map_err(zerr("opening the agent's Zenoh session"))?;
+            .map_err(zerr(&format!("opening host {host}'s Zenoh session")))?;
         let (tx, rx) = unbounded();
         let traffic = Arc::new(Traffic::default());
         let limit = super::max_message_bytes(n_drones);
-        let mut subscribers = Vec::new();
-        {
+        let plant = host == 0;
+        // Host 0 hears every agent on `up/*` (the sender is the key's host); an agent
+        // hears host 0 on its own `down/<host>`.
+        let inbound_key = if plant {
+            format!("swarmshow/{run}/up/*")
+        } else {
+            down_key(run, host)
+        };
+        let receiver = {
             let (tx, traffic, run) = (tx.clone(), traffic.clone(), run.to_string());
-            subscribers.push(
-                session
-                    .declare_subscriber(down_key(&run, host))
-                    .callback(move |s: Sample| {
-                        let bytes = s.payload().to_bytes();
-                        traffic
-                            .received
-                            .fetch_add(bytes.len() as u64, Ordering::Relaxed);
-                        let _ = tx.send(match decode::<Down>(&bytes, &run, 0, limit) {
-                            Ok(msg) => Inbound::Down(msg),
-                            Err(e) => Inbound::Bad(e),
-                        });
-                    })
-                    .wait()
-                    .map_err(zerr("subscribing to host 0's messages"))?,
-            );
-        }
-        subscribers.push(watch_liveliness(&session, run, &alive_key(run, 0), tx)?);
-        let publishers = vec![(0, publisher(&session, up_key(run, host))?)];
+            session
+                .declare_subscriber(inbound_key.clone())
+                .callback(move |s: Sample| {
+                    let bytes = s.payload().to_bytes();
+                    traffic
+                        .received
+                        .fetch_add(bytes.len() as u64, Ordering::Relaxed);
+                    let msg = if plant {
+                        let Some(from) = host_of_key(s.key_expr().as_str(), &run, "up") else {
+                            return;
+                        };
+                        decode::<Up>(&bytes, &run, from, limit)
+                            .map(|msg| Inbound::Up { host: from, msg })
+                    } else {
+                        decode::<Down>(&bytes, &run, 0, limit).map(Inbound::Down)
+                    };
+                    let _ = tx.send(msg.unwrap_or_else(Inbound::Bad));
+                })
+                .wait()
+                .map_err(zerr(&format!("subscribing to {inbound_key}")))?
+        };
+        let watched = if plant {
+            format!("swarmshow/{run}/alive/*")
+        } else {
+            alive_key(run, 0)
+        };
+        let watch = watch_liveliness(&session, run, &watched, tx)?;
+        let publishers = if plant {
+            (1..hosts.hosts.len())
+                .map(|to| Ok((to, publisher(&session, down_key(run, to))?)))
+                .collect::<Result<Vec<_>, BridgeError>>()?
+        } else {
+            vec![(0, publisher(&session, up_key(run, host))?)]
+        };
         let token = session
             .liveliness()
             .declare_token(alive_key(run, host))
             .wait()
-            .map_err(zerr("declaring the agent's liveliness"))?;
+            .map_err(zerr(&format!("declaring host {host}'s liveliness")))?;
         Ok(Self {
             publishers,
-            _subscribers: subscribers,
+            _subscribers: vec![receiver, watch],
             _token: token,
             rx,
             traffic,

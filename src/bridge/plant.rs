@@ -70,7 +70,7 @@ impl BridgedPlantLink {
             policy,
             timeouts,
         )?;
-        let net = Net::open_plant(run_id, &hosts.hosts, n)?;
+        let net = Net::open(run_id, 0, &hosts.hosts, n)?;
         Ok(Self {
             run: run_id.to_string(),
             local,
@@ -170,6 +170,14 @@ impl BridgedPlantLink {
     /// How host 0's own collection waited.
     pub fn wait_stats(&self) -> crate::transport::iox::WaitStats {
         self.local.wait_stats()
+    }
+
+    /// `local_alive`: the drones of `alive` that fly on host 0.
+    fn mask_local(&mut self, alive: &[bool]) {
+        let routes = &self.hosts.routes;
+        for (i, a) in self.local_alive.iter_mut().enumerate() {
+            *a = alive[i] && routes.host_of(i) == 0;
+        }
     }
 
     /// Every live drone of `host` not yet answered is lost.
@@ -312,13 +320,10 @@ impl PlantLink for BridgedPlantLink {
         alive: &[bool],
         commands: &mut [Command],
     ) -> Result<Vec<usize>, TransportError> {
-        let routes = &self.hosts.routes;
-        for (i, a) in self.local_alive.iter_mut().enumerate() {
-            *a = alive[i] && routes.host_of(i) == 0;
-        }
+        self.mask_local(alive);
         self.answered.iter_mut().for_each(|a| *a = false);
         let mut lost = self.local.collect(tick, &self.local_alive, commands)?;
-        let hosts = routes.hosts();
+        let hosts = self.hosts.routes.hosts();
         // A host given up on earlier gets no frames: its drones still alive are lost.
         for h in 1..hosts {
             if !self.host_up[h] {
@@ -390,10 +395,7 @@ impl PlantLink for BridgedPlantLink {
                 }
             }
         }
-        let routes = &self.hosts.routes;
-        for (i, a) in self.local_alive.iter_mut().enumerate() {
-            *a = alive[i] && routes.host_of(i) == 0;
-        }
+        self.mask_local(alive);
         let local = self.local.finish(tick, &self.local_alive);
         let deadline = Instant::now() + self.finish_timeout;
         let mut failures = Vec::new();

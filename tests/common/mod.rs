@@ -321,10 +321,12 @@ pub fn arg_after(args: &[String], flag: &str) -> Option<String> {
     args.windows(2).find(|w| w[0] == flag).map(|w| w[1].clone())
 }
 
-/// The run id a launcher (PID `parent`) gave its children, read from the `--run`
-/// argument of a live child of it; `None` before the children exist.
-pub fn run_id_of_children(parent: i32) -> Option<String> {
-    let dir = std::fs::read_dir("/proc").ok()?;
+/// The live children of PID `parent` (from each process's `/proc/<pid>/stat`).
+pub fn children_of(parent: i32) -> Vec<i32> {
+    let Ok(dir) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
     for e in dir.flatten() {
         let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) else {
             continue;
@@ -338,13 +340,19 @@ pub fn run_id_of_children(parent: i32) -> Option<String> {
             .next()
             .and_then(|r| r.split_whitespace().nth(1))
             .and_then(|p| p.parse::<i32>().ok());
-        if ppid == Some(parent)
-            && let Some(run) = cmdline(pid).and_then(|a| arg_after(&a, "--run"))
-        {
-            return Some(run);
+        if ppid == Some(parent) {
+            out.push(pid);
         }
     }
-    None
+    out
+}
+
+/// The run id a launcher (PID `parent`) gave its children, read from the `--run`
+/// argument of a live child of it; `None` before the children exist.
+pub fn run_id_of_children(parent: i32) -> Option<String> {
+    children_of(parent)
+        .into_iter()
+        .find_map(|pid| cmdline(pid).and_then(|a| arg_after(&a, "--run")))
 }
 
 /// The PID of drone `i` of run `run_id` (a live `swarmshow-drone --run ID --drone I`).
