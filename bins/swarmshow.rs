@@ -843,32 +843,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let scenario = load(&run_dir.join("scenario.toml"))?;
             let topology = swarmshow::transport::iox::Topology::of(&scenario);
             let run = swarmshow::bridge::HostsRun::load(&run_dir, &topology)?;
-            match host {
-                Some(h) if h < run.routes.hosts() => {
-                    let ids: Vec<String> = run
-                        .placement
-                        .drones_on(h)
-                        .iter()
-                        .map(|i| i.to_string())
-                        .collect();
-                    println!("{}", ids.join(" "));
-                }
-                Some(h) => {
-                    return Err(swarmshow::config::Invalid::new(
-                        "--host",
-                        format!("{h}: the run's hosts are 0..={}", run.routes.hosts() - 1),
-                    )
-                    .into());
-                }
-                None => {
-                    let names: Vec<String> =
-                        run.hosts.hosts.iter().map(|h| h.name.clone()).collect();
-                    println!("{}", run.placement.describe(&topology.neighbours, &names));
-                    for (h, name) in names.iter().enumerate() {
-                        println!("host {h} ({name}): drones {:?}", run.placement.drones_on(h));
-                    }
-                }
-            }
+            print!("{}", run.listing(&topology, host)?);
         }
         Command::HostAgent {
             run,

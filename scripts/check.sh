@@ -16,7 +16,7 @@ echo "== cargo doc -D warnings"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --quiet
 
 echo "== determinism grep"
-pure="src/dynamics src/control src/planning src/node src/rng.rs src/formation.rs src/geometry.rs src/validation.rs src/show src/spatial.rs src/analysis/metrics.rs src/transport/sequential.rs src/hosts.rs src/bridge/mod.rs"
+pure="src/dynamics src/control src/planning src/node src/rng.rs src/formation.rs src/geometry.rs src/validation.rs src/show src/spatial.rs src/analysis/metrics.rs src/transport/sequential.rs src/hosts src/bridge/mod.rs"
 if grep -rnE 'HashMap|HashSet|Instant::|SystemTime|thread_rng|rand::random|mul_add' $pure; then
   echo "check.sh: the lines above use a wall clock, a thread RNG, a hash map or mul_add" \
        "in simulation code; see docs/design.md §5" >&2

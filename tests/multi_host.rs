@@ -370,3 +370,51 @@ fn hosts_need_the_multi_host_feature() {
         "nothing is flown"
     );
 }
+
+/// `swarmshow hosts RUN_DIR` (in every build: it only reads files) prints where each
+/// drone flies, `--host H` the drone ids `scripts/launch.sh` starts on host H, and a
+/// host outside the run is refused with exit status 2 naming `--host` and the range.
+#[test]
+fn the_hosts_command_lists_each_hosts_drones() {
+    let run = run_id("hostslist");
+    let dir = scratch(&run);
+    // tiny_toml's graph is the path 0-1-2-3: on two hosts {0, 1} and {2, 3}, one edge cut.
+    std::fs::write(dir.join("scenario.toml"), tiny_toml(50)).expect("write the scenario");
+    std::fs::write(
+        dir.join("hosts.toml"),
+        "[[host]]\nname = \"a\"\nlisten = \"tcp/127.0.0.1:17999\"\n[[host]]\nname = \"b\"\n",
+    )
+    .expect("write hosts.toml");
+    let hosts = |args: &[&str]| {
+        let out = Command::new(swarmshow_exe())
+            .arg("hosts")
+            .arg(&dir)
+            .args(args)
+            .stdin(Stdio::null())
+            .output()
+            .expect("run swarmshow hosts");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, stdout, stderr) = hosts(&[]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert_eq!(
+        stdout,
+        "2 hosts: a 2 drones, b 2 drones; 1 of 3 graph edges cut (a–b 1)\n\
+         host 0 (a): drones [0, 1]\n\
+         host 1 (b): drones [2, 3]\n"
+    );
+    let (code, stdout, stderr) = hosts(&["--host", "1"]);
+    assert_eq!((code, stdout.as_str()), (Some(0), "2 3\n"), "{stderr}");
+    let (code, stdout, stderr) = hosts(&["--host", "2"]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stdout.is_empty(), "{stdout}");
+    assert!(
+        stderr.contains("--host") && stderr.contains("0..=1"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).expect("remove the scratch directory");
+}

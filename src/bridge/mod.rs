@@ -330,6 +330,47 @@ impl HostsRun {
     pub fn name(&self, host: usize) -> &str {
         &self.hosts.hosts[host].name
     }
+
+    /// What `swarmshow hosts RUN_DIR [--host H]` prints. With `host`, the ids of the drones
+    /// that host flies on one line, separated by spaces (what `scripts/launch.sh` starts
+    /// there); without, the placement's summary line and then one line per host with its
+    /// drones. A host outside the run is refused, naming `--host` and the allowed range.
+    pub fn listing(
+        &self,
+        topology: &Topology,
+        host: Option<usize>,
+    ) -> Result<String, crate::validation::Invalid> {
+        let hosts = self.routes.hosts();
+        match host {
+            Some(h) if h < hosts => {
+                let ids: Vec<String> = self
+                    .placement
+                    .drones_on(h)
+                    .iter()
+                    .map(|i| i.to_string())
+                    .collect();
+                Ok(format!("{}\n", ids.join(" ")))
+            }
+            Some(h) => Err(crate::validation::Invalid::new(
+                "--host",
+                format!("{h}: the run's hosts are 0..={}", hosts - 1),
+            )),
+            None => {
+                let names: Vec<String> = self.hosts.hosts.iter().map(|h| h.name.clone()).collect();
+                let mut out = format!(
+                    "{}\n",
+                    self.placement.describe(&topology.neighbours, &names)
+                );
+                for (h, name) in names.iter().enumerate() {
+                    out.push_str(&format!(
+                        "host {h} ({name}): drones {:?}\n",
+                        self.placement.drones_on(h)
+                    ));
+                }
+                Ok(out)
+            }
+        }
+    }
 }
 
 /// Who needs whose shares: for each drone, the hosts other than its own where one of
@@ -518,6 +559,28 @@ mod tests {
             .to_string();
         assert!(
             err.contains("host 3") && err.contains("gets no drones"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn the_listing_names_each_hosts_drones_and_refuses_a_host_outside_the_run() {
+        // A path 0-1-2-3 on two hosts: drones {0, 1} and {2, 3}, one edge cut.
+        let topology = Topology {
+            neighbours: vec![vec![1], vec![0, 2], vec![1, 3], vec![2]],
+        };
+        let run = HostsRun::new(crate::hosts::HostsFile::loopback(2, 17000), &topology)
+            .expect("4 drones on 2 hosts");
+        let all = run.listing(&topology, None).expect("whole listing");
+        let lines: Vec<&str> = all.lines().collect();
+        assert_eq!(lines.len(), 3, "{all}");
+        assert!(lines[0].contains("1 of 3 graph edges cut"), "{all}");
+        assert_eq!(lines[1], format!("host 0 ({}): drones [0, 1]", run.name(0)));
+        assert_eq!(lines[2], format!("host 1 ({}): drones [2, 3]", run.name(1)));
+        assert_eq!(run.listing(&topology, Some(1)).expect("host 1"), "2 3\n");
+        let err = run.listing(&topology, Some(2)).expect_err("no host 2");
+        assert!(
+            err.to_string().contains("--host") && err.to_string().contains("0..=1"),
             "{err}"
         );
     }
