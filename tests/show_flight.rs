@@ -209,3 +209,34 @@ fn a_spare_takes_the_slot_of_a_crashed_drone() {
     }
     assert!(checked > 100, "{checked} frames in the slot");
 }
+
+/// `swarmshow analyze` measures a show run against its design (and a spare, once it has
+/// taken a slot, against its takeover), as the plant's every-tick metrics do: the
+/// logged frames are a subset of the plant's ticks with the same desired positions, so
+/// their settled maximum is at most the plant's and, the error being smooth, close to
+/// it. Against the leader's path minus the offsets it would be metres off.
+#[test]
+fn analyze_measures_a_show_run_against_its_design() {
+    let tmp = TempDir::new("show-analyze");
+    fly(&scenario("small_spare.toml"), &tmp.0);
+    let data = swarmshow::analysis::RunData::load(&tmp.0).expect("load the run");
+    assert!(data.is_show());
+    let analysis = swarmshow::analysis::analyze_data(&data);
+    assert_eq!(
+        analysis.run.reference,
+        swarmshow::analysis::Reference::ShowDesign
+    );
+    let plant = data.every_tick.as_ref().expect("summary.json");
+    let settled = &analysis.formation.overall_m.settled;
+    let (max, rms) = (settled.max.expect("max"), settled.rms.expect("rms"));
+    let plant_max = plant.max_formation_error_settled_m;
+    let plant_rms = plant.rms_formation_error_m;
+    eprintln!("settled max {max} m (plant {plant_max}), rms {rms} m (plant {plant_rms})");
+    assert!(max <= plant_max * (1.0 + 1e-9), "{max} > plant {plant_max}");
+    assert!(max >= 0.8 * plant_max, "{max} far below plant {plant_max}");
+    assert!(
+        (rms - plant_rms).abs() <= 0.1 * plant_rms,
+        "{rms} vs plant {plant_rms}"
+    );
+    assert!(max < 1.0, "{max} m: not measured against the design");
+}

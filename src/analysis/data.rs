@@ -3,7 +3,11 @@
 //!
 //! The desired trajectory of drone i is rebuilt exactly as the drones and the plant
 //! compute it (docs/design.md §3): P_i^d(t) = P_0(t) − Δ_i0 and Ṗ_i^d(t) = Ṗ_0(t), with P_0
-//! sampled from the plan at t = tick · dt. Frames are the ticks the log recorded
+//! sampled from the plan at t = tick · dt. In a show run (its scenario has `[show]`) it
+//! is the drone's designed trajectory from `show.bin` instead (docs/design.md §9), and
+//! for a spare that took a lost drone's slot (a `spare_takeover` event in the log) its
+//! way into the slot and then the slot's trajectory, as the plant and `swarmshow check`
+//! measure the drift. Frames are the ticks the log recorded
 //! (every `log_every` ticks); the plant's `summary.json` holds the metrics it computed
 //! over every tick, which the analysis shows beside the frame-based ones.
 //!
@@ -11,12 +15,14 @@
 //! leader's path plus `settle_s` again (steady hover) to the end.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use super::report::{AnalysisError, Result};
 use crate::Vec3;
 use crate::config::{Scenario, v3};
 use crate::log::{LogFrame, RunLog};
 use crate::planning::{PathSample, Plan};
+use crate::show::fly::{ShowFlight, Takeover};
 
 /// The plant's own metrics over every tick: its `summary.json`.
 pub type EveryTick = crate::analysis::Summary;
@@ -36,6 +42,14 @@ pub struct RunData {
     pub every_tick: Option<EveryTick>,
     leader: Vec<PathSample>,
     offsets: Vec<Vec3>,
+    design: Option<Design>,
+}
+
+/// The designed show of a show run, with the spares' takeovers read from its log.
+#[derive(Debug, Clone)]
+struct Design {
+    show: Arc<ShowFlight>,
+    takeovers: Vec<Option<Takeover>>,
 }
 
 impl RunData {
@@ -63,7 +77,37 @@ impl RunData {
                 });
             }
         };
-        Self::new(run_dir, scenario.into_inner(), plan, log, every_tick)
+        let is_show = scenario.show.is_some();
+        let data = Self::new(run_dir, scenario.into_inner(), plan, log, every_tick)?;
+        if !is_show {
+            return Ok(data);
+        }
+        let show_path = run_dir.join("show.bin");
+        let show = ShowFlight::load(&show_path).map_err(|e| AnalysisError::Format {
+            path: show_path.display().to_string(),
+            message: format!("the design of this show run: {e}"),
+        })?;
+        data.with_design(Arc::new(show))
+    }
+
+    /// Measure the flight against the designed show `show` (a show run): drone i's
+    /// desired trajectory becomes its designed one, or a spare's takeover once the log
+    /// records it. The show must have one drone per drone of the log.
+    pub fn with_design(mut self, show: Arc<ShowFlight>) -> Result<Self> {
+        if show.len() != self.n() {
+            return Err(AnalysisError::Format {
+                path: self.source.join("show.bin").display().to_string(),
+                message: format!("the show has {} drones, the log {}", show.len(), self.n()),
+            });
+        }
+        let takeovers = crate::show::flown::takeovers_of(&show, &self.log.events, self.dt());
+        self.design = Some(Design { show, takeovers });
+        Ok(self)
+    }
+
+    /// Whether the flight is measured against a designed show ([`Self::with_design`]).
+    pub fn is_show(&self) -> bool {
+        self.design.is_some()
     }
 
     /// Assemble a flight from its parts, checking that the log fits the scenario:
@@ -120,6 +164,7 @@ impl RunData {
             every_tick,
             leader,
             offsets,
+            design: None,
         })
     }
 
@@ -175,9 +220,23 @@ impl RunData {
         self.leader[k]
     }
 
-    /// The slot P_i^d = P_0 − Δ_i0 of drone `i` at frame `k`, m.
+    /// The slot of drone `i` at frame `k`, m: P_i^d = P_0 − Δ_i0, or in a show run the
+    /// drone's designed position.
     pub fn desired_position(&self, k: usize, i: usize) -> Vec3 {
-        self.leader[k].p - self.offsets[i]
+        self.desired(k, i).0
+    }
+
+    /// (P_i^d, Ṗ_i^d) of drone `i` at frame `k`.
+    fn desired(&self, k: usize, i: usize) -> (Vec3, Vec3) {
+        match &self.design {
+            Some(d) => {
+                let t = self.time(k);
+                let kin =
+                    crate::show::flown::designed_kinematics(&d.show, d.takeovers[i].as_ref(), i, t);
+                (kin.p, kin.v)
+            }
+            None => (self.leader[k].p - self.offsets[i], self.leader[k].v),
+        }
     }
 
     /// Position P_i of drone `i` at frame `k`, m.
@@ -188,10 +247,8 @@ impl RunData {
     /// Tracking errors (P̃_i, Ṽ_i) = (P_i − P_i^d, V_i − Ṗ_i^d) of drone `i` at frame `k`.
     pub fn tracking_error(&self, k: usize, i: usize) -> (Vec3, Vec3) {
         let s = &self.log.frames[k].states[i];
-        (
-            part(s, 0) - self.desired_position(k, i),
-            part(s, 1) - self.leader[k].v,
-        )
+        let (p, v) = self.desired(k, i);
+        (part(s, 0) - p, part(s, 1) - v)
     }
 
     /// Euler angles Θ_i and rates Ω_i of drone `i` at frame `k`, rad and rad/s.

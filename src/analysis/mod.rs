@@ -13,5 +13,5 @@ pub use compare::{Comparison, comparison, parse_strategies};
 pub use data::RunData;
 pub use metrics::FlightMetrics;
 pub use plot::plot_run;
-pub use report::{Analysis, AnalysisError, analyze};
+pub use report::{Analysis, AnalysisError, Reference, analyze, analyze_data};
 pub use summary::Summary;

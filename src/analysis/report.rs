@@ -1,7 +1,8 @@
 //! `swarmshow analyze`: the metrics of one flight computed from its run log
 //! (docs/design.md §3 and §8).
 //!
-//! - formation error |P̃_i| = |P_i − P_i^d| with P_i^d = P_0 − Δ_i0, per drone and over
+//! - formation error |P̃_i| = |P_i − P_i^d| with P_i^d = P_0 − Δ_i0 (in a show run, the
+//!   drone's designed trajectory: [`RunData`]), per drone and over
 //!   the swarm, RMS and maximum, in three windows: the whole run, after the settling
 //!   time `simulation.settle_s`, and the hold after the leader's path has ended (the
 //!   drones hover in their slots: what is left there is the disturbance's doing);
@@ -210,8 +211,29 @@ pub struct RunInfo {
     pub path_end_s: f64,
     /// Start of the hold window, s: `path_end_s + settle_s`.
     pub hold_from_s: f64,
+    /// What the formation error is measured against.
+    pub reference: Reference,
     /// Streaming state hash of the log, 16 hex digits.
     pub hash: String,
+}
+
+/// The desired positions P_i^d the formation error is measured against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reference {
+    /// The leader's path minus the formation offsets, P_0 − Δ_i0.
+    LeaderOffsets,
+    /// The designed show (`show.bin`), spares' takeovers included.
+    ShowDesign,
+}
+
+impl fmt::Display for Reference {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Reference::LeaderOffsets => "P_i^d = P_0 − Δ_i0 (the leader's path minus the offsets)",
+            Reference::ShowDesign => "the designed show (show.bin), spares' takeovers included",
+        })
+    }
 }
 
 /// Formation error |P_i − P_i^d| of one drone, m.
@@ -422,6 +444,11 @@ fn run_info(data: &RunData) -> RunInfo {
         settle_s: data.scenario.simulation.settle_s,
         path_end_s: data.path_end_s(),
         hold_from_s: data.hold_start_s(),
+        reference: if data.is_show() {
+            Reference::ShowDesign
+        } else {
+            Reference::LeaderOffsets
+        },
         hash: StateHash::hex(data.log.hash),
     }
 }
@@ -739,6 +766,7 @@ impl fmt::Display for Analysis {
             r.settle_s, r.hold_from_s, r.path_end_s
         )?;
         writeln!(f, "state hash        {}", r.hash)?;
+        writeln!(f, "measured against  {}", r.reference)?;
         writeln!(f)?;
 
         windows_header(f, "formation error (m)")?;

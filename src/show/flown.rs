@@ -140,19 +140,41 @@ pub fn takeover_of(design: &ShowFlight, event: &Event, dt: f64) -> Option<(usize
     }
 }
 
-/// Where drone `i` of `design` was designed to be at `t`: its own track, or, once a
-/// spare has taken a lost drone's slot (`takeover`), its way into the slot and then
-/// the slot's track.
+/// The takeover of every drone of `design` from a log's `events`: `Some` for a spare
+/// that took a lost drone's slot, with its new design (the last takeover counts).
+pub fn takeovers_of(design: &ShowFlight, events: &[Event], dt: f64) -> Vec<Option<Takeover>> {
+    let mut takeovers = vec![None; design.len()];
+    for e in events {
+        if let Some((s, tk)) = takeover_of(design, e, dt) {
+            takeovers[s] = Some(tk);
+        }
+    }
+    takeovers
+}
+
+/// P^d, Ṗ^d, P̈^d of drone `i` of `design` at `t`: its own track, or, once a spare has
+/// taken a lost drone's slot (`takeover`), its way into the slot and then the slot's
+/// track.
+pub fn designed_kinematics(
+    design: &ShowFlight,
+    takeover: Option<&Takeover>,
+    i: usize,
+    t: f64,
+) -> Kinematics {
+    match takeover {
+        Some(tk) if t >= tk.lead.t0() => tk.at(t),
+        _ => design.tracks[i].eval(t),
+    }
+}
+
+/// Where drone `i` of `design` was designed to be at `t` ([`designed_kinematics`]).
 pub fn designed_position(
     design: &ShowFlight,
     takeover: Option<&Takeover>,
     i: usize,
     t: f64,
 ) -> Vec3 {
-    match takeover {
-        Some(tk) if t >= tk.lead.t0() => tk.at(t).p,
-        _ => design.tracks[i].eval(t).p,
-    }
+    designed_kinematics(design, takeover, i, t).p
 }
 
 impl FlownShow {
@@ -182,12 +204,7 @@ impl FlownShow {
             )));
         }
         let dt = log.header.dt;
-        let mut takeovers = vec![None; n];
-        for e in &log.events {
-            if let Some((s, tk)) = takeover_of(&design, e, dt) {
-                takeovers[s] = Some(tk);
-            }
-        }
+        let takeovers = takeovers_of(&design, &log.events, dt);
         let mut out = Self {
             takeovers,
             design,
