@@ -155,3 +155,43 @@ fn a_flight_shorter_than_the_settling_time_round_trips_its_summary() {
     assert!(back.rms_formation_error_m.is_nan());
     assert_eq!(back.hash, flown.hash);
 }
+
+/// The translational observer is told the acceleration the drone can deliver, not the
+/// U^P it was asked for: in a steady wind stronger than the tilt limit lets the drones
+/// resist (3 m/s² against at most g·tan 10° = 1.73 m/s²), they are blown away with the
+/// command saturated for the whole flight, and ŵ must still converge to the wind. Told
+/// the unsaturated U^P, ŵ would take the unachieved part of the command for wind too.
+#[test]
+fn the_translational_observer_estimates_the_wind_while_the_tilt_saturates() {
+    let wind = [3.0, 0.0, 0.0];
+    let s = Scenario::from_toml(&common::tiny_toml(5000), "tiny")
+        .expect("tiny scenario")
+        .edited(|s| {
+            s.wind.mean = wind;
+            s.wind.gust_sigma = [0.0; 3];
+            s.drone.tilt_max_deg = 10.0;
+            s.control.translational_observer_rad_s = Some(1.5);
+            s.simulation.log_every = 50;
+            s.airspace.min = [-500.0, -500.0, 0.0];
+            s.airspace.max = [500.0, 500.0, 100.0];
+        })
+        .expect("valid");
+    let dir = TempDir::new("tdo-saturated");
+    let summary = fly(&s, Layout::Sequential, &dir);
+    let log = RunLog::read(&dir.0.join("log.bin")).expect("log");
+    let last = log.frames.last().expect("frames");
+    assert!(last.alive.iter().all(|&a| a), "every drone flew to the end");
+    // The tilt limit did bind: the drones could not hold their slots.
+    assert!(summary.final_formation_error_m > 20.0, "{summary}");
+    for (i, c) in last.commands.iter().enumerate() {
+        let w_hat = c.telemetry.w_hat;
+        let err = ((w_hat[0] - wind[0]).powi(2)
+            + (w_hat[1] - wind[1]).powi(2)
+            + (w_hat[2] - wind[2]).powi(2))
+        .sqrt();
+        assert!(
+            err < 0.1,
+            "drone {i}: ŵ = {w_hat:?} at t = 10 s against the wind {wind:?}"
+        );
+    }
+}

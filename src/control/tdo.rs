@@ -13,10 +13,13 @@
 //! dp̂ = v̂ + l1 e,   dv̂ = u + ŵ + l2 e,   dŵ = l3 e     (observer)
 //! ```
 //!
-//! `p_hat` = p̂, `v_hat` = v̂, `w_hat` = ŵ, `l1..l3` = l1..l3. u is the U^P of §3, the
-//! commanded acceleration in V̇ = U^P + w; w lumps the wind of §3 with whatever the real
-//! loop does differently from V̇ = U^P, chiefly the lag of the attitude loop between the
-//! commanded U^P and the acceleration it delivers.
+//! `p_hat` = p̂, `v_hat` = v̂, `w_hat` = ŵ, `l1..l3` = l1..l3. u is the commanded
+//! acceleration in V̇ = u + w: the U^P of §3, or, when the thrust mapping's lift floor,
+//! tilt limit or the thrust limit binds, the acceleration of the limited command (the
+//! drone computes it; a command the drone cannot deliver is not wind, and counting it as
+//! wind winds ŵ up). w lumps the wind of §3 with whatever the real loop does differently
+//! from V̇ = u, chiefly the lag of the attitude loop between the commanded u and the
+//! acceleration it delivers.
 //!
 //! # Gains and poles
 //!

@@ -37,6 +37,9 @@ pub struct ThrustAttitude {
     pub phi: f64,
     /// Desired pitch θ^d, rad, |θ^d| ≤ tilt_max.
     pub theta: f64,
+    /// Whether the lift floor or the tilt limit changed the command: then thrust and
+    /// attitude do not deliver U^P (the thrust limit T_max is the caller's to apply).
+    pub saturated: bool,
 }
 
 /// Map U^P (`u`, m/s², world frame) and the desired yaw ψ^d (`psi_d`, rad) to the desired
@@ -51,6 +54,7 @@ pub fn thrust_attitude(
 ) -> ThrustAttitude {
     debug_assert!(mass > 0.0 && gravity >= 0.0 && tilt_max > 0.0);
     // Never ask for less than a small upward specific thrust (no inverted flight).
+    let floored = u.z + gravity < MIN_LIFT_FRACTION * gravity;
     let lift = (u.z + gravity).max(MIN_LIFT_FRACTION * gravity);
     let thrust = mass * (u.x * u.x + u.y * u.y + lift * lift).sqrt();
     let (s_psi, c_psi) = psi_d.sin_cos();
@@ -67,7 +71,12 @@ pub fn thrust_attitude(
     let phi_c = phi.max(-tilt_max).min(tilt_max);
     let theta_c = theta.max(-tilt_max).min(tilt_max);
     if phi_c == phi && theta_c == theta {
-        return ThrustAttitude { thrust, phi, theta };
+        return ThrustAttitude {
+            thrust,
+            phi,
+            theta,
+            saturated: floored,
+        };
     }
     // Tilt saturated: keep the vertical component T cφ cθ / m = lift.
     let thrust = mass * lift / (phi_c.cos() * theta_c.cos());
@@ -75,6 +84,7 @@ pub fn thrust_attitude(
         thrust,
         phi: phi_c,
         theta: theta_c,
+        saturated: true,
     }
 }
 
@@ -92,6 +102,21 @@ mod tests {
         let ta = thrust_attitude(Vec3::zeros(), 0.3, M, G, 0.6);
         assert!((ta.thrust - M * G).abs() < 1e-12);
         assert_eq!((ta.phi, ta.theta), (0.0, 0.0));
+        assert!(!ta.saturated);
+    }
+
+    #[test]
+    fn saturation_is_reported_when_the_command_is_not_delivered() {
+        // Within the limits: delivered exactly, not saturated.
+        let u = Vec3::new(1.0, -0.5, 0.3);
+        let ta = thrust_attitude(u, 0.2, M, G, 0.6);
+        assert!(!ta.saturated);
+        let got = translational_accel(ta.thrust, M, G, Vec3::new(ta.phi, ta.theta, 0.2));
+        assert!((got - u).norm() < 1e-12, "{got:?}");
+        // Beyond the tilt limit (g·tan 0.1 rad ≈ 0.98 m/s² sideways at most).
+        assert!(thrust_attitude(Vec3::new(3.0, 0.0, 0.0), 0.0, M, G, 0.1).saturated);
+        // Below the lift floor.
+        assert!(thrust_attitude(Vec3::new(0.0, 0.0, -2.0 * G), 0.0, M, G, 0.6).saturated);
     }
 
     #[test]

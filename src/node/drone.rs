@@ -18,7 +18,7 @@ use crate::control::eso::ExtendedStateObserver;
 use crate::control::strategy::Strategy;
 use crate::control::tdo::{ObserverGains, TranslationalObserver};
 use crate::control::thrust::thrust_attitude;
-use crate::dynamics::quadrotor::{BodyState, Model};
+use crate::dynamics::quadrotor::{BodyState, Model, translational_accel};
 use crate::faults::{DroneFault, FaultSchedule};
 use crate::formation::Graph;
 use crate::geometry::v3;
@@ -275,13 +275,15 @@ impl DroneNode {
             u += a_d;
         }
         // The translational observer's wind estimate is taken out of U^P, and it is
-        // told the U^P actually commanded (after that), so ŵ converges to w, not w/2.
+        // told the acceleration actually commanded (after that, so ŵ converges to w, not
+        // w/2; and after the lift floor, tilt and thrust limits, so a command the drone
+        // cannot deliver does not read as wind and wind ŵ up): see `applied` below.
         let mut w_hat = Vec3::zeros();
-        if let Some(o) = self.tdo.as_mut() {
+        if let Some(o) = self.tdo.as_ref() {
             w_hat = o.estimate();
             u -= w_hat;
-            o.step(state.p, u, self.dt);
         }
+        let mut applied = u;
 
         let mut telemetry = Telemetry {
             u_p: u.into(),
@@ -303,6 +305,15 @@ impl DroneNode {
             Model::PointMass => command.accel = u.into(),
             Model::EulerSixDof => {
                 let ta = thrust_attitude(u, self.yaw, self.mass, self.gravity, self.tilt_max);
+                command.thrust = ta.thrust.clamp(0.0, self.thrust_max);
+                if ta.saturated || command.thrust != ta.thrust {
+                    applied = translational_accel(
+                        command.thrust,
+                        self.mass,
+                        self.gravity,
+                        Vec3::new(ta.phi, ta.theta, self.yaw),
+                    );
+                }
                 let cmd = self
                     .filter
                     .step(Vec3::new(ta.phi, ta.theta, self.yaw), self.dt);
@@ -318,12 +329,14 @@ impl DroneNode {
                 if let Some(eso) = self.eso.as_mut() {
                     eso.step(state.theta, moments, self.dt);
                 }
-                command.thrust = ta.thrust.clamp(0.0, self.thrust_max);
                 command.moments = moments.into();
                 telemetry.theta_d = cmd.value.into();
                 telemetry.d_hat = d_hat.into();
                 telemetry.omega_r = omega_r.into();
             }
+        }
+        if let Some(o) = self.tdo.as_mut() {
+            o.step(state.p, applied, self.dt);
         }
         command.telemetry = telemetry;
         let share = Share {
