@@ -85,6 +85,9 @@ impl SensorFrame {
     pub const FLAG_STOP: u32 = 1;
     /// More drones were within R_d than the frame can carry; the farthest were dropped.
     pub const FLAG_PERCEPTION_TRUNCATED: u32 = 2;
+    /// More obstacle surfaces were within R_d than the frame can carry
+    /// ([`MAX_PERCEIVED_OBSTACLES`]); the farthest were dropped.
+    pub const FLAG_OBSTACLES_TRUNCATED: u32 = 4;
 
     /// An empty frame for `drone` at `tick`.
     pub fn empty(tick: u64, drone: u32) -> Self {

@@ -17,7 +17,9 @@ use crate::analysis::summary::Connectivity;
 use crate::analysis::{FlightMetrics, Summary};
 use crate::config::{MAX_TICKS, Scenario, ValidScenario, v3};
 use crate::log::{Event, EventKind, LogError, LogFrame, LogHeader, Record, Recorder, StateHash};
-use crate::msg::{Command, MAX_PERCEIVED_DRONES, SensorFrame, StateVector};
+use crate::msg::{
+    Command, MAX_PERCEIVED_DRONES, MAX_PERCEIVED_OBSTACLES, SensorFrame, StateVector,
+};
 use crate::node::{DroneNode, Plant};
 use crate::planning::{Plan, PlanError};
 use crate::show::fly::{ShowFlight, Takeover};
@@ -450,6 +452,7 @@ impl Flight {
             crate::faults::FaultSchedule::new(&self.scenario.faults, self.scenario.simulation.seed);
         let mut takeovers: Vec<Option<(usize, Takeover)>> = vec![None; n];
         let mut truncated = vec![false; n];
+        let mut obstacles_cut = vec![false; n];
         let graph = self.scenario.graph();
         let mut connectivity = vec![self.connectivity_point(&graph, 0)];
         let mut fault_starts: Vec<(u64, usize)> = self
@@ -494,6 +497,21 @@ impl Flight {
                     })?;
                 }
                 truncated[i] = cut;
+                let cut = f.flags & SensorFrame::FLAG_OBSTACLES_TRUNCATED != 0;
+                if cut && !obstacles_cut[i] {
+                    let within = self.plant.obstacles_within_rd(i);
+                    self.event(Event {
+                        tick: k,
+                        kind: EventKind::PerceptionTruncated,
+                        drone: Some(i as u32),
+                        other: None,
+                        detail: format!(
+                            "drone {i} has {within} obstacle surfaces within R_d = {} m; its frame carries the nearest {MAX_PERCEIVED_OBSTACLES}",
+                            self.scenario.apf.r_d
+                        ),
+                    })?;
+                }
+                obstacles_cut[i] = cut;
             }
             for f in &mut frames {
                 if let Some((slot, _)) = &takeovers[f.drone as usize] {

@@ -11,7 +11,8 @@
 //!   and 16 obstacles within R_d every frame carries them all, no truncation is reported,
 //!   and the full frames fly the same in every layout, processes included; with 33 and
 //!   17 a frame carries the nearest 32 drones and 16 obstacles, and each drone's first
-//!   cut frame is a `perception_truncated` event naming the 33.
+//!   cut frame is a `perception_truncated` event naming the 33 drones, and another
+//!   naming the 17 obstacle surfaces.
 //! - `MAX_DELAY_TICKS` = 32: a link delayed by `comm_delay_ticks` = 16 plus a fault's
 //!   `extra` = 16 delivers the share of exactly tick k − 32 at every tick k ≥ 32 (and
 //!   none before), in every layout, processes included; 17 base ticks, or an `extra`
@@ -252,7 +253,7 @@ fn nearest_obstacles(s: &ValidScenario, plant: &Plant, i: usize) -> (Vec<[f64; 3
 }
 
 /// Every frame of tick 0 of `s` carries the nearest drones and obstacles, and says
-/// whether it had to leave drones out; returns whether any frame did.
+/// whether it had to leave drones or obstacles out; returns whether any frame did.
 fn check_frames(s: &ValidScenario, others: usize, obstacles: usize) -> bool {
     let plant = Plant::new(s);
     let mut any_cut = false;
@@ -273,6 +274,14 @@ fn check_frames(s: &ValidScenario, others: usize, obstacles: usize) -> bool {
         assert_eq!(within, obstacles, "drone {i}: obstacles within R_d");
         let got: Vec<[f64; 3]> = f.perceived_obstacles().iter().map(|o| o.point).collect();
         assert_eq!(got, want_obstacles, "drone {i}: perceived obstacles");
+        let cut = f.flags & SensorFrame::FLAG_OBSTACLES_TRUNCATED != 0;
+        assert_eq!(
+            cut,
+            obstacles > MAX_PERCEIVED_OBSTACLES,
+            "drone {i}: obstacle truncation flag"
+        );
+        assert_eq!(plant.obstacles_within_rd(i), obstacles, "drone {i}");
+        any_cut |= cut;
     }
     any_cut
 }
@@ -326,22 +335,37 @@ fn one_drone_and_one_obstacle_too_many_keep_the_nearest_and_report_the_cut() {
         .iter()
         .filter(|e| e.kind == EventKind::PerceptionTruncated)
         .collect();
-    let mut drones: Vec<u32> = cut.iter().filter_map(|e| e.drone).collect();
-    drones.sort_unstable();
-    assert_eq!(
-        drones,
-        (0..s.n() as u32).collect::<Vec<_>>(),
-        "one event per drone"
-    );
-    for e in &cut {
-        assert_eq!(e.tick, 0);
-        assert!(
-            e.detail.contains("has 33 drones within R_d")
-                && e.detail.contains("carries the nearest 32"),
-            "{}",
-            e.detail
+    // One event per drone for the drones left out, one for the obstacles left out.
+    for (what, needles) in [
+        (
+            "drones",
+            ["has 33 drones within R_d", "carries the nearest 32"],
+        ),
+        (
+            "obstacles",
+            [
+                "has 17 obstacle surfaces within R_d",
+                "carries the nearest 16",
+            ],
+        ),
+    ] {
+        let of_kind: Vec<_> = cut
+            .iter()
+            .filter(|e| e.detail.contains(needles[0]))
+            .collect();
+        let mut drones: Vec<u32> = of_kind.iter().filter_map(|e| e.drone).collect();
+        drones.sort_unstable();
+        assert_eq!(
+            drones,
+            (0..s.n() as u32).collect::<Vec<_>>(),
+            "one {what} event per drone"
         );
+        for e in &of_kind {
+            assert_eq!(e.tick, 0);
+            assert!(e.detail.contains(needles[1]), "{}", e.detail);
+        }
     }
+    assert_eq!(cut.len(), 2 * s.n(), "no other cut: {cut:?}");
     let _ = std::fs::remove_dir_all(&base);
 }
 

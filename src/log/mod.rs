@@ -65,7 +65,8 @@ pub enum EventKind {
     DroneLost,
     /// A scheduled fault took effect.
     Fault,
-    /// A drone's perception had more drones within R_d than a frame carries.
+    /// A drone's perception had more drones, or more obstacle surfaces, within R_d than
+    /// a frame carries (the detail says which and how many).
     PerceptionTruncated,
     /// The live communication graph changed (a drone was lost).
     GraphChange,

@@ -188,6 +188,20 @@ impl Plant {
         count
     }
 
+    /// How many obstacle surfaces are within R_d of drone `i` (what a frame cut short
+    /// at [`MAX_PERCEIVED_OBSTACLES`] left out, with the ones it carries).
+    pub fn obstacles_within_rd(&self, i: usize) -> usize {
+        let me = self.bodies[i].p;
+        self.obstacles
+            .iter()
+            .filter(|o| !o.surely_farther_than(me, self.r_d))
+            .filter(|o| {
+                let (point, normal) = o.nearest_surface(me);
+                (me - point).dot(&normal) <= self.r_d
+            })
+            .count()
+    }
+
     /// [`Plant::frame`] with reusable buffers (no allocation once warm).
     fn frame_with(&self, i: usize, scratch: &mut FrameScratch) -> SensorFrame {
         let mut f = SensorFrame::empty(self.tick, i as u32);
@@ -272,7 +286,10 @@ impl Plant {
                 .filter(|s| s.0 <= self.r_d),
         );
         surfaces.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        surfaces.truncate(MAX_PERCEIVED_OBSTACLES);
+        if surfaces.len() > MAX_PERCEIVED_OBSTACLES {
+            f.flags |= SensorFrame::FLAG_OBSTACLES_TRUNCATED;
+            surfaces.truncate(MAX_PERCEIVED_OBSTACLES);
+        }
         for (slot, s) in f.obstacles.iter_mut().zip(surfaces.iter()) {
             *slot = PerceivedObstacle {
                 point: s.2.into(),
