@@ -224,10 +224,15 @@ pub fn drone_loop(
 /// which will never answer, and when the last answer came. The answer timeout runs
 /// from the last answer: the drones still missing when nothing has arrived for that
 /// long are declared lost (frozen, stopped, or far too slow).
+///
+/// Every operation on one drone is O(1) (`at` indexes `missing`), so a tick's collection
+/// is O(N) however the answers arrive.
 #[derive(Debug)]
 pub struct Answers {
     tick: u64,
     missing: Vec<usize>,
+    /// Where drone i is in `missing`, when it is there (`missing[at[i]] == i`).
+    at: Vec<usize>,
     received: Vec<bool>,
     lost: Vec<usize>,
     last_answer: std::time::Instant,
@@ -240,6 +245,7 @@ impl Answers {
         Self {
             tick: 0,
             missing: Vec::with_capacity(n),
+            at: vec![usize::MAX; n],
             received: vec![false; n],
             lost: Vec::new(),
             last_answer: std::time::Instant::now(),
@@ -258,6 +264,7 @@ impl Answers {
             if unreachable(i) {
                 self.lost.push(i);
             } else {
+                self.at[i] = self.missing.len();
                 self.missing.push(i);
             }
         }
@@ -282,12 +289,26 @@ impl Answers {
         if c.tick != self.tick || i >= self.received.len() || self.received[i] {
             return false;
         }
-        let Some(k) = self.missing.iter().position(|&m| m == i) else {
+        let Some(k) = self.position(i) else {
             return false;
         };
-        self.missing.swap_remove(k);
+        self.remove_missing(k);
         self.accept(i, c, commands);
         true
+    }
+
+    /// Where drone `i` is in `missing`, if it is missing.
+    fn position(&self, i: usize) -> Option<usize> {
+        let k = *self.at.get(i)?;
+        (self.missing.get(k) == Some(&i)).then_some(k)
+    }
+
+    /// Take entry `k` out of `missing` (the last entry moves into its place).
+    fn remove_missing(&mut self, k: usize) {
+        self.missing.swap_remove(k);
+        if let Some(&moved) = self.missing.get(k) {
+            self.at[moved] = k;
+        }
     }
 
     /// Ask every missing drone for its answer (`poll(i)`, which returns this tick's
@@ -302,7 +323,7 @@ impl Answers {
             let i = self.missing[k];
             match poll(i, self.tick)? {
                 Some(c) if c.tick == self.tick && c.drone as usize == i => {
-                    self.missing.swap_remove(k);
+                    self.remove_missing(k);
                     self.accept(i, &c, commands);
                 }
                 _ => k += 1,
@@ -319,8 +340,8 @@ impl Answers {
 
     /// Drone `i`'s thread or process is gone: it will never answer.
     pub fn gone(&mut self, i: usize) {
-        if let Some(k) = self.missing.iter().position(|&m| m == i) {
-            self.missing.swap_remove(k);
+        if let Some(k) = self.position(i) {
+            self.remove_missing(k);
             self.lost.push(i);
         }
     }
@@ -337,5 +358,77 @@ impl Answers {
         lost.append(&mut self.missing);
         lost.sort_unstable();
         lost
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// One step of a collection: drone `i` answers for tick `tick`, or its link is gone.
+    #[derive(Debug, Clone)]
+    enum Step {
+        Answer { i: usize, tick: u64 },
+        Gone(usize),
+    }
+
+    fn step(n: usize) -> impl Strategy<Value = Step> {
+        prop_oneof![
+            4 => (0..n + 2, 6u64..9).prop_map(|(i, tick)| Step::Answer { i, tick }),
+            1 => (0..n + 2).prop_map(Step::Gone),
+        ]
+    }
+
+    proptest! {
+        /// Property: over any order of answers (late, early, duplicated, out of range)
+        /// and losses, across two ticks, `Answers` takes exactly the first answer of
+        /// each live drone of the tick, loses exactly the drones gone before answering
+        /// and the unreachable, and ends with every other live drone lost, sorted: what
+        /// a plain set of the missing drones gives.
+        #[test]
+        fn answers_match_a_set_of_the_missing(
+            alive in proptest::collection::vec(any::<bool>(), 1..40),
+            unreachable in proptest::collection::vec(any::<bool>(), 40),
+            steps in proptest::collection::vec(step(40), 0..120),
+        ) {
+            let n = alive.len();
+            let mut answers = Answers::new(n, std::time::Duration::from_secs(60));
+            for tick in [7u64, 8] {
+                let mut commands = vec![Command::default(); n];
+                answers.begin(tick, &alive, |i| unreachable[i]);
+                let mut missing: std::collections::BTreeSet<usize> =
+                    (0..n).filter(|&i| alive[i] && !unreachable[i]).collect();
+                let mut lost: Vec<usize> = (0..n).filter(|&i| alive[i] && unreachable[i]).collect();
+                let mut taken = vec![false; n];
+                for s in &steps {
+                    match *s {
+                        Step::Answer { i, tick: t } => {
+                            let c = Command { tick: t, drone: i as u32, ..Command::default() };
+                            let want = t == tick && missing.remove(&i);
+                            prop_assert_eq!(answers.offer(&c, &mut commands), want);
+                            if want {
+                                taken[i] = true;
+                            }
+                        }
+                        Step::Gone(i) => {
+                            answers.gone(i);
+                            if missing.remove(&i) {
+                                lost.push(i);
+                            }
+                        }
+                    }
+                    let mut now: Vec<usize> = answers.missing().to_vec();
+                    now.sort_unstable();
+                    prop_assert_eq!(now, missing.iter().copied().collect::<Vec<_>>());
+                }
+                for i in 0..n {
+                    prop_assert_eq!(commands[i].tick == tick, taken[i], "drone {}", i);
+                }
+                lost.extend(missing.iter().copied());
+                lost.sort_unstable();
+                prop_assert_eq!(answers.finish(), lost);
+            }
+        }
     }
 }
