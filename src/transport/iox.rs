@@ -497,7 +497,8 @@ struct PsLimits {
     buffer: usize,
 }
 
-/// How long opening a service may keep failing while other processes create it.
+/// How long opening a service may keep failing for a reason other than another
+/// process creating it (see [`open_pubsub`]).
 const OPEN_RETRY_FOR: Duration = Duration::from_secs(10);
 
 fn service_name(name: &str) -> Result<ServiceName> {
@@ -507,12 +508,42 @@ fn service_name(name: &str) -> Result<ServiceName> {
     })
 }
 
+/// Whether opening or creating a service failed only because another process is
+/// creating (or removing) it at the same time: worth waiting for.
+fn in_creation_elsewhere(
+    e: &iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError,
+) -> bool {
+    use iceoryx2::service::builder::publish_subscribe::{
+        PublishSubscribeCreateError as Create, PublishSubscribeOpenError as Open,
+        PublishSubscribeOpenOrCreateError as Either,
+    };
+    matches!(
+        e,
+        Either::SystemInFlux
+            | Either::PublishSubscribeOpenError(
+                Open::HangsInCreation | Open::IsMarkedForDestruction | Open::DoesNotExist
+            )
+            | Either::PublishSubscribeCreateError(
+                Create::HangsInCreation
+                    | Create::AlreadyExists
+                    | Create::IsBeingCreatedByAnotherInstance
+            )
+    )
+}
+
 /// Open or create a publish/subscribe service with explicit limits; every process of a
 /// run computes the same limits from the same scenario, so either side may create it.
+///
+/// While another process is creating the service, this waits for it until `deadline`,
+/// the end of the caller's startup timeout: on a loaded machine a creator can be kept
+/// off the CPU for seconds between its steps (a fixed 10 s bound once failed a
+/// 17-drone run at load average 20, `HangsInCreation`). Any other failure is retried
+/// for at most [`OPEN_RETRY_FOR`].
 fn open_pubsub<T: std::fmt::Debug + ZeroCopySend + 'static>(
     node: &Node<ipc::Service>,
     name: &str,
     limits: PsLimits,
+    deadline: Instant,
 ) -> Result<PsFactory<T>> {
     let sname = service_name(name)?;
     let started = Instant::now();
@@ -531,16 +562,23 @@ fn open_pubsub<T: std::fmt::Debug + ZeroCopySend + 'static>(
             .open_or_create();
         match r {
             Ok(f) => return Ok(f),
-            // Creation by another process in flight: retry, bounded.
-            Err(e) if started.elapsed() < OPEN_RETRY_FOR => {
-                let _ = e;
-                std::thread::sleep(Duration::from_millis(2));
-            }
             Err(e) => {
-                return Err(IoxError::Service {
-                    service: name.to_string(),
-                    detail: format!("{e:?}"),
-                });
+                let now = Instant::now();
+                let retry = if in_creation_elsewhere(&e) {
+                    now < deadline
+                } else {
+                    now < deadline.min(started + OPEN_RETRY_FOR)
+                };
+                if !retry {
+                    return Err(IoxError::Service {
+                        service: name.to_string(),
+                        detail: format!(
+                            "{e:?} (still failing after {} ms)",
+                            started.elapsed().as_millis()
+                        ),
+                    });
+                }
+                std::thread::sleep(Duration::from_millis(2));
             }
         }
     }

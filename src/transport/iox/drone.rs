@@ -133,6 +133,8 @@ impl IoxDroneLink {
             }
         };
         let node = create_node(&cfg, run_id, &name)?;
+        // A service another process is creating is waited for within the startup bound.
+        let deadline = Instant::now() + startup_timeout;
         let mut term = Termination::new();
         // The first look installs iceoryx2's SIGINT/SIGTERM handler.
         if term.check(&node) {
@@ -143,14 +145,15 @@ impl IoxDroneLink {
         };
 
         let sname = names.sensor(id);
-        let sensor_factory = open_pubsub::<SensorFrame>(&node, &sname, sensor_limits())?;
+        let sensor_factory = open_pubsub::<SensorFrame>(&node, &sname, sensor_limits(), deadline)?;
         let sensor = sensor_factory
             .subscriber_builder()
             .create()
             .map_err(|e| duplicate_or(port_err(&sname, "the subscriber", e)))?;
 
         let sname = names.share(id);
-        let share_factory = open_pubsub::<Share>(&node, &sname, share_limits(topology, id))?;
+        let share_factory =
+            open_pubsub::<Share>(&node, &sname, share_limits(topology, id), deadline)?;
         let share_pub = share_factory
             .publisher_builder()
             .create()
@@ -160,7 +163,7 @@ impl IoxDroneLink {
         let mut neighbour_subs = Vec::new();
         for &j in &topology.neighbours[id] {
             let sname = names.share(j);
-            let f = open_pubsub::<Share>(&node, &sname, share_limits(topology, j))?;
+            let f = open_pubsub::<Share>(&node, &sname, share_limits(topology, j), deadline)?;
             neighbour_subs.push(
                 f.subscriber_builder()
                     .create()
@@ -170,7 +173,7 @@ impl IoxDroneLink {
         }
 
         let sname = names.command(id);
-        let command_factory = open_pubsub::<Command>(&node, &sname, command_limits())?;
+        let command_factory = open_pubsub::<Command>(&node, &sname, command_limits(), deadline)?;
         let command_pub = command_factory
             .publisher_builder()
             .create()

@@ -152,6 +152,8 @@ impl IoxPlantLink {
             }
         }
         let node = create_node(&cfg, run_id, PLANT_NODE_NAME)?;
+        // A service another process is creating is waited for within the startup bound.
+        let deadline = Instant::now() + timeouts.startup;
         let mut term = Termination::new();
         // The first look installs iceoryx2's SIGINT/SIGTERM handler.
         if term.check(&node) {
@@ -174,7 +176,7 @@ impl IoxPlantLink {
                 continue;
             }
             let name = names.sensor(i);
-            let f = open_pubsub::<SensorFrame>(&node, &name, sensor_limits())?;
+            let f = open_pubsub::<SensorFrame>(&node, &name, sensor_limits(), deadline)?;
             sensor_pubs.push(Some(
                 f.publisher_builder()
                     .create()
@@ -182,7 +184,7 @@ impl IoxPlantLink {
             ));
             sensors.push(Some(f));
             let name = names.command(i);
-            let f = open_pubsub::<Command>(&node, &name, command_limits())?;
+            let f = open_pubsub::<Command>(&node, &name, command_limits(), deadline)?;
             command_subs.push(Some(
                 f.subscriber_builder()
                     .create()
@@ -205,7 +207,8 @@ impl IoxPlantLink {
                 continue;
             }
             let name = names.share(j);
-            let f = open_pubsub::<Share>(&node, &name, super::share_limits(&topology, j))?;
+            let f =
+                open_pubsub::<Share>(&node, &name, super::share_limits(&topology, j), deadline)?;
             if served[j] {
                 bridged_share_subs.push((
                     j,
