@@ -96,7 +96,8 @@ fn assert_same_flight(a: (&str, &Path, &Summary), b: (&str, &Path, &Summary)) {
 }
 
 /// Sequential, threads and two process runs of `scenario` all fly the same flight.
-fn all_layouts_agree(scenario: ValidScenario, tag: &str) {
+/// Returns the sequential flight's summary.
+fn all_layouts_agree(scenario: ValidScenario, tag: &str) -> Summary {
     let run = run_id(tag);
     let base = scratch(&run);
     let run2 = run.clone();
@@ -128,7 +129,8 @@ fn all_layouts_agree(scenario: ValidScenario, tag: &str) {
             ("processes run B", &d("processes-b"), &p2),
         );
         let _ = std::fs::remove_dir_all(&base);
-    });
+        seq
+    })
 }
 
 #[test]
@@ -694,22 +696,53 @@ fn bench_processes_vs_threads() {
     }
 }
 
-/// The small show (16 drones, three formations, its own trajectories, LED colours)
-/// flies the same flight in processes, threads and sequential.
+/// The first `seconds` of a show scenario. The layouts' equality does not need the
+/// whole 69 s show: its first 20 s (takeoff, the travel to the first formation and its
+/// hold) run the same transport and node code with the show's own trajectories and
+/// colours, at a third of the time (on a loaded machine the two 69 s process flights of
+/// each test took ≈ 330 s).
+fn first_seconds(scenario: ValidScenario, seconds: f64) -> ValidScenario {
+    scenario
+        .edited(|s| s.simulation.duration_s = Some(seconds))
+        .expect("a shorter show flight is valid")
+}
+
+/// The small show (16 drones, its own trajectories, LED colours) flies the same
+/// flight in processes, threads and sequential.
 #[test]
 fn small_show_flies_the_same_in_every_layout() {
     let (scenario, show) =
         swarmshow::show::fly::load_scenario(&repo().join("config/shows/small_calm.toml"))
             .expect("show scenario");
     assert!(show.is_some_and(|s| s.len() == 16));
-    all_layouts_agree(scenario, "show");
+    let seq = all_layouts_agree(first_seconds(scenario, 20.0), "show");
+    assert_eq!(seq.ticks, 10_000);
 }
 
-/// A spare's takeover of a crashed drone's slot is the same in every layout.
+/// A spare's takeover of a crashed drone's slot is the same in every layout: drone 5
+/// crashes at t = 10 s (tick 5000), and the flight goes on until the spare is in the
+/// slot (its move takes under 12 s: `tests/show_flight.rs`).
 #[test]
 fn a_spare_takeover_flies_the_same_in_every_layout() {
     let (scenario, _) =
         swarmshow::show::fly::load_scenario(&repo().join("config/shows/small_spare.toml"))
             .expect("show scenario");
-    all_layouts_agree(scenario, "spare");
+    let scenario = scenario
+        .edited(|s| {
+            s.simulation.duration_s = Some(24.0);
+            for f in &mut s.faults {
+                if let swarmshow::faults::Fault::Crash { tick, .. } = f {
+                    *tick = 5000;
+                }
+            }
+        })
+        .expect("a shorter flight with an earlier crash is valid");
+    let seq = all_layouts_agree(scenario, "spare");
+    let takeovers: Vec<_> = seq
+        .events
+        .iter()
+        .filter(|e| e.kind == swarmshow::log::EventKind::SpareTakeover)
+        .collect();
+    assert_eq!(takeovers.len(), 1, "{:?}", seq.events);
+    assert_eq!((takeovers[0].tick, takeovers[0].other), (5000, Some(5)));
 }
