@@ -30,7 +30,7 @@ pub struct HostSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub listen: Option<String>,
     /// How many drones this host flies (8). Given on every host or on none; when given,
-    /// they must sum to N ([`Placement::for_hosts`]); when not, N is split evenly.
+    /// they must sum to N ([`super::Placement::for_hosts`]); when not, N is split evenly.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drones: Option<usize>,
     /// Absolute root directory of this host's iceoryx2 domain ("/tmp/iceoryx2-b/");
