@@ -320,12 +320,17 @@ pub fn run_drone_process(opts: &DroneProcessOptions) -> Result<DroneExit> {
         batch_scheduling();
     }
     let topology = Topology::of(&scenario);
-    let show = dir.show_of(&scenario)?;
-    let mut node = crate::run::with_show(
-        DroneNode::new(&scenario, Arc::new(plan), opts.drone),
-        show.as_ref(),
-        opts.drone,
-    );
+    // The whole show is read, but only a spare keeps it (it may take any slot): any
+    // other drone keeps its own track and colours, and the rest is freed before the
+    // flight instead of staying resident in every drone process.
+    let mut node = {
+        let show = dir.show_of(&scenario)?;
+        crate::run::with_show(
+            DroneNode::new(&scenario, Arc::new(plan), opts.drone),
+            show.as_ref(),
+            opts.drone,
+        )
+    };
     let mut link = IoxDroneLink::create(
         &opts.run_id,
         &topology,
