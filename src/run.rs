@@ -451,8 +451,8 @@ impl Flight {
         let schedule =
             crate::faults::FaultSchedule::new(&self.scenario.faults, self.scenario.simulation.seed);
         let mut takeovers: Vec<Option<(usize, Takeover)>> = vec![None; n];
-        let mut truncated = vec![false; n];
-        let mut obstacles_cut = vec![false; n];
+        // Per drone, which of `CUT_FLAGS` its previous frame had.
+        let mut cut_before = vec![0u32; n];
         let graph = self.scenario.graph();
         let mut connectivity = vec![self.connectivity_point(&graph, 0)];
         let mut fault_starts: Vec<(u64, usize)> = self
@@ -478,40 +478,28 @@ impl Flight {
                 next_fault += 1;
             }
             self.plant.frames_into(&mut frames, pool.as_deref());
-            // A frame that cannot carry every drone within R_d keeps the nearest; each
-            // time a drone's perception starts being cut short is an event.
+            // A frame that cannot carry every drone or obstacle surface within R_d keeps
+            // the nearest; each time a drone's perception starts being cut short (of
+            // drones, of obstacles) is an event.
             for f in &frames {
                 let i = f.drone as usize;
-                let cut = f.flags & SensorFrame::FLAG_PERCEPTION_TRUNCATED != 0;
-                if cut && !truncated[i] {
-                    let within = self.plant.bodies_within_rd(i);
-                    self.event(Event {
-                        tick: k,
-                        kind: EventKind::PerceptionTruncated,
-                        drone: Some(i as u32),
-                        other: None,
-                        detail: format!(
-                            "drone {i} has {within} drones within R_d = {} m; its frame carries the nearest {MAX_PERCEIVED_DRONES}",
-                            self.scenario.apf.r_d
-                        ),
-                    })?;
+                let started = f.flags & !cut_before[i];
+                cut_before[i] = f.flags & CUT_FLAGS;
+                for &(flag, what, capacity, within) in &CUTS {
+                    if started & flag != 0 {
+                        let within = within(&self.plant, i);
+                        self.event(Event {
+                            tick: k,
+                            kind: EventKind::PerceptionTruncated,
+                            drone: Some(i as u32),
+                            other: None,
+                            detail: format!(
+                                "drone {i} has {within} {what} within R_d = {} m; its frame carries the nearest {capacity}",
+                                self.scenario.apf.r_d
+                            ),
+                        })?;
+                    }
                 }
-                truncated[i] = cut;
-                let cut = f.flags & SensorFrame::FLAG_OBSTACLES_TRUNCATED != 0;
-                if cut && !obstacles_cut[i] {
-                    let within = self.plant.obstacles_within_rd(i);
-                    self.event(Event {
-                        tick: k,
-                        kind: EventKind::PerceptionTruncated,
-                        drone: Some(i as u32),
-                        other: None,
-                        detail: format!(
-                            "drone {i} has {within} obstacle surfaces within R_d = {} m; its frame carries the nearest {MAX_PERCEIVED_OBSTACLES}",
-                            self.scenario.apf.r_d
-                        ),
-                    })?;
-                }
-                obstacles_cut[i] = cut;
             }
             for f in &mut frames {
                 if let Some((slot, _)) = &takeovers[f.drone as usize] {
@@ -754,6 +742,30 @@ impl Losses {
 /// Default bound on how long the plant waits for one drone's command (the scenario's
 /// `simulation.answer_timeout_ms` overrides it).
 pub const DEFAULT_ANSWER_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// The ways a frame is cut short: its flag, what it left out, how many it carries, and
+/// how many there were within R_d.
+type Cut = (u32, &'static str, usize, fn(&Plant, usize) -> usize);
+
+/// Every [`Cut`], in the order their events are recorded.
+const CUTS: [Cut; 2] = [
+    (
+        SensorFrame::FLAG_PERCEPTION_TRUNCATED,
+        "drones",
+        MAX_PERCEIVED_DRONES,
+        Plant::bodies_within_rd,
+    ),
+    (
+        SensorFrame::FLAG_OBSTACLES_TRUNCATED,
+        "obstacle surfaces",
+        MAX_PERCEIVED_OBSTACLES,
+        Plant::obstacles_within_rd,
+    ),
+];
+
+/// The flags of [`CUTS`].
+const CUT_FLAGS: u32 =
+    SensorFrame::FLAG_PERCEPTION_TRUNCATED | SensorFrame::FLAG_OBSTACLES_TRUNCATED;
 
 fn live_count(alive: &[bool]) -> u32 {
     alive.iter().filter(|a| **a).count() as u32
