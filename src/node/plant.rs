@@ -194,12 +194,19 @@ impl Plant {
         let me = self.bodies[i].p;
         self.obstacles
             .iter()
-            .filter(|o| !o.surely_farther_than(me, self.r_d))
-            .filter(|o| {
-                let (point, normal) = o.nearest_surface(me);
-                (me - point).dot(&normal) <= self.r_d
-            })
+            .filter(|o| self.surface_within_rd(o, me).is_some())
             .count()
+    }
+
+    /// Obstacle `o`'s surface as perceived from `me` when it is within R_d: the
+    /// distance to it, its nearest point and its outward normal.
+    fn surface_within_rd(&self, o: &Cylinder, me: Vec3) -> Option<(f64, Vec3, Vec3)> {
+        if o.surely_farther_than(me, self.r_d) {
+            return None;
+        }
+        let (point, normal) = o.nearest_surface(me);
+        let d = (me - point).dot(&normal);
+        (d <= self.r_d).then_some((d, point, normal))
     }
 
     /// [`Plant::frame`] with reusable buffers (no allocation once warm).
@@ -274,17 +281,10 @@ impl Plant {
 
         let surfaces = &mut scratch.surfaces;
         surfaces.clear();
-        surfaces.extend(
-            self.obstacles
-                .iter()
-                .enumerate()
-                .filter(|(_, o)| !o.surely_farther_than(me, self.r_d))
-                .map(|(k, o)| {
-                    let (point, normal) = o.nearest_surface(me);
-                    ((me - point).dot(&normal), k, point, normal)
-                })
-                .filter(|s| s.0 <= self.r_d),
-        );
+        surfaces.extend(self.obstacles.iter().enumerate().filter_map(|(k, o)| {
+            let (d, point, normal) = self.surface_within_rd(o, me)?;
+            Some((d, k, point, normal))
+        }));
         surfaces.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         if surfaces.len() > MAX_PERCEIVED_OBSTACLES {
             f.flags |= SensorFrame::FLAG_OBSTACLES_TRUNCATED;
