@@ -13,9 +13,10 @@ use std::path::Path;
 
 use swarmshow::analysis::report::{Intruder, analyze_data};
 use swarmshow::analysis::{AnalysisError, RunData, analyze, plot_run};
+use swarmshow::compare::compare;
 use swarmshow::config::{Scenario, ValidScenario};
 use swarmshow::control::Strategy;
-use swarmshow::launch::compare::compare;
+use swarmshow::files::PlanFile;
 use swarmshow::log::{LogFrame, LogHeader, Record, Recorder, RunLog};
 use swarmshow::msg::Command;
 use swarmshow::planning::{PathSample, Plan, make_plan};

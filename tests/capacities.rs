@@ -1,4 +1,4 @@
-//! Contract of the message capacities (src/msg.rs) at and just beyond each limit a
+//! Contract of the message capacities (crates/core/src/msg.rs) at and just beyond each limit a
 //! scenario file can reach (issue 14):
 //!
 //! - `MAX_NEIGHBOURS` = 16: a complete graph of 17 drones (every drone has 16
@@ -38,7 +38,6 @@ use swarmshow::msg::{
 };
 use swarmshow::node::Plant;
 use swarmshow::run::plan_scenario;
-use swarmshow::transport::Layout;
 
 use common::*;
 use flying::*;
@@ -115,7 +114,7 @@ fn a_complete_graph_of_seventeen_drones_flies_the_same_in_every_layout() {
         let seq = in_process_layouts_agree(&s, &plan, &base);
         let seq_dir = base.join("sequential");
         let proc_dir = base.join("processes");
-        processes_fly_the_same(
+        agrees_with::<Processes>(
             "sequential vs processes",
             &s,
             &plan,
@@ -255,7 +254,7 @@ fn nearest_obstacles(s: &ValidScenario, plant: &Plant, i: usize) -> (Vec<[f64; 3
 /// Every frame of tick 0 of `s` carries the nearest drones and obstacles, and says
 /// whether it had to leave drones or obstacles out; returns whether any frame did.
 fn check_frames(s: &ValidScenario, others: usize, obstacles: usize) -> bool {
-    let plant = Plant::new(s);
+    let plant = Plant::new(&s.params());
     let mut any_cut = false;
     for i in 0..s.n() {
         let f = plant.frame(i);
@@ -291,7 +290,7 @@ fn full_frames_carry_every_drone_and_obstacle_and_fly_the_same_in_every_layout()
     let s = crowd(MAX_PERCEIVED_DRONES + 1, MAX_PERCEIVED_OBSTACLES);
     let cut = check_frames(&s, MAX_PERCEIVED_DRONES, MAX_PERCEIVED_OBSTACLES);
     assert!(!cut);
-    let plant = Plant::new(&s);
+    let plant = Plant::new(&s.params());
     assert!((0..s.n()).all(|i| {
         let f = plant.frame(i);
         f.n_drones as usize == MAX_PERCEIVED_DRONES
@@ -310,7 +309,7 @@ fn full_frames_carry_every_drone_and_obstacle_and_fly_the_same_in_every_layout()
             "a full frame was reported cut: {:?}",
             seq.events
         );
-        processes_fly_the_same(
+        agrees_with::<Processes>(
             "sequential vs processes",
             &s,
             &plan,
@@ -413,7 +412,7 @@ fn a_link_delayed_by_the_full_history_delivers_exactly_that_old_share_in_every_l
         let seq = in_process_layouts_agree(&s, &plan, &base);
         let seq_dir = base.join("sequential");
         let proc_dir = base.join("processes");
-        processes_fly_the_same(
+        agrees_with::<Processes>(
             "sequential vs processes",
             &s,
             &plan,
@@ -446,7 +445,7 @@ fn a_link_delayed_by_the_full_history_delivers_exactly_that_old_share_in_every_l
         }
         // The 32nd tick of delay is real: one tick less is another flight.
         let shorter = delayed(BASE_DELAY, extra - 1);
-        let other = fly(&shorter, &plan, Layout::Sequential, &base.join("31"));
+        let other = sequential(&shorter, Some(&plan), &base.join("31"));
         assert_ne!(other.hash, seq.hash, "a delay of 31 flew like one of 32");
         let _ = std::fs::remove_dir_all(&base);
     });

@@ -42,12 +42,12 @@ fn every_config_file_loads_and_validates() {
             toml::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         if value.get("steps").is_some() {
             storyboards += 1;
-            if let Err(e) = swarmshow::show::storyboard::Storyboard::load(f) {
+            if let Err(e) = swarmshow::show::files::load_storyboard(f) {
                 panic!("{e}");
             }
         } else if value.get("show").is_some() {
             // A show scenario: its drones and graph come from the show it names.
-            match swarmshow::show::fly::load_scenario(f) {
+            match swarmshow::show::fly::load_scenario(f, swarmshow::workers::Workers::Here) {
                 Ok((s, show)) => assert_eq!(Some(s.n()), show.map(|s| s.len())),
                 Err(e) => panic!("{e}"),
             }

@@ -4,6 +4,7 @@
 mod common;
 
 use std::process::{Command, Stdio};
+use swarmshow::files::PlanFile;
 
 use swarmshow::log::{LOG_FORMAT_VERSION, LOG_MAGIC, RunLog};
 use swarmshow::planning::Plan;

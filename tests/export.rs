@@ -539,6 +539,7 @@ fn a_show_flight_exports_the_design_the_leds_and_the_documented_schema() {
         let run = dir.join("run");
         let (s, _) = swarmshow::show::fly::load_scenario(
             &common::repo().join("config/shows/small_spare.toml"),
+            swarmshow::workers::Workers::Here,
         )
         .expect("show scenario");
         let s = s

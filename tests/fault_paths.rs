@@ -32,7 +32,6 @@ use swarmshow::msg::Command;
 use swarmshow::node::Plant;
 use swarmshow::planning::Plan;
 use swarmshow::run::plan_scenario;
-use swarmshow::transport::Layout;
 
 use common::*;
 use flying::*;
@@ -77,7 +76,7 @@ fn sensor_noise_perturbs_only_the_named_drones_measurement_within_its_window() {
     let s = tiny(400)
         .edited(|s| s.faults = vec![noise_fault(Some(NOISY))])
         .expect("valid noise fault");
-    let mut plant = Plant::new(&s);
+    let mut plant = Plant::new(&s.params());
     let idle = vec![Command::default(); s.n()];
     let mut samples: [Vec<f64>; 4] = Default::default();
     for k in 0..400 {
@@ -130,7 +129,7 @@ fn a_noisy_flight_differs_from_the_clean_one_from_the_windows_first_tick() {
     let s = tiny(400);
     let plan = plan_scenario(&s, false).expect("plan");
     let clean_dir = base.join("clean");
-    let clean = fly(&s, &plan, Layout::Sequential, &clean_dir);
+    let clean = sequential(&s, Some(&plan), &clean_dir);
     let s = s
         .edited(|s| s.faults = vec![noise_fault(Some(NOISY))])
         .expect("valid");
@@ -241,7 +240,7 @@ fn a_wind_gust_adds_exactly_its_acceleration_during_its_window() {
     let plan = plan_scenario(&s, false).expect("plan");
     let dt = s.simulation.dt;
     let clean_dir = base.join("clean");
-    let clean = fly(&s, &plan, Layout::Sequential, &clean_dir);
+    let clean = sequential(&s, Some(&plan), &clean_dir);
     let s = s
         .edited(|s| s.faults = vec![gust_fault(GUST_WINDOW)])
         .expect("valid");
@@ -264,7 +263,7 @@ fn a_wind_gust_adds_exactly_its_acceleration_during_its_window() {
         .edited(|l| l.faults = vec![gust_fault([GUST_WINDOW[0], GUST_WINDOW[1] + 1])])
         .expect("valid");
     let longer_dir = base.join("longer");
-    fly(&longer, &plan, Layout::Sequential, &longer_dir);
+    sequential(&longer, Some(&plan), &longer_dir);
     let longer_log = log(&longer_dir);
     assert_eq!(
         first_difference(&gust_log, &longer_log),
@@ -294,8 +293,8 @@ fn noise_and_gusts_on_every_drone_fly_the_same_as_processes() {
         let s = s.validated().expect("valid faults");
         let plan = plan_scenario(&s, false).expect("plan");
         let seq_dir = base.join("sequential");
-        let seq = fly(&s, &plan, Layout::Sequential, &seq_dir);
-        processes_fly_the_same(
+        let seq = sequential(&s, Some(&plan), &seq_dir);
+        agrees_with::<Processes>(
             "sequential vs processes",
             &s,
             &plan,
@@ -304,7 +303,7 @@ fn noise_and_gusts_on_every_drone_fly_the_same_as_processes() {
             &run2,
         );
         let clean = s.clone().edited(|c| c.faults.clear()).expect("valid");
-        let clean_summary = fly(&clean, &plan, Layout::Sequential, &base.join("clean"));
+        let clean_summary = sequential(&clean, Some(&plan), &base.join("clean"));
         assert_ne!(clean_summary.hash, seq.hash, "the faults had no effect");
         let _ = std::fs::remove_dir_all(&base);
     });
@@ -418,7 +417,7 @@ fn only_a_removed_drone_leaves_the_perception_of_its_neighbours() {
     // perceived body unless it was removed.
     for policy in [OnDroneLoss::Fall, OnDroneLoss::Hover, OnDroneLoss::Remove] {
         let s = loss_scenario(policy);
-        let mut plant = Plant::new(&s);
+        let mut plant = Plant::new(&s.params());
         let sees_lost = |plant: &Plant, i: usize| {
             plant
                 .frame(i)
@@ -548,8 +547,8 @@ fn hover_and_remove_fly_the_same_as_processes() {
             let s = loss_scenario(policy);
             let name = format!("{policy:?}").to_lowercase();
             let seq_dir = base.join(format!("{name}-sequential"));
-            let seq = fly(&s, &plan, Layout::Sequential, &seq_dir);
-            let procs = processes_fly_the_same(
+            let seq = sequential(&s, Some(&plan), &seq_dir);
+            let procs = agrees_with::<Processes>(
                 &format!("{name}: sequential vs processes"),
                 &s,
                 &plan,
@@ -557,7 +556,7 @@ fn hover_and_remove_fly_the_same_as_processes() {
                 &base.join(format!("{name}-processes")),
                 &run2,
             );
-            assert_eq!(procs.lost_drones, vec![LOST as u32]);
+            assert_eq!(procs.summary.lost_drones, vec![LOST as u32]);
             hashes.push(seq.hash);
         }
         assert_ne!(

@@ -5,6 +5,7 @@
 //! is reported and behaves as config/faults/crash_pinned.toml documents.
 
 mod common;
+mod flying;
 
 use common::TempDir;
 use std::path::Path;
@@ -12,33 +13,25 @@ use std::path::Path;
 use swarmshow::analysis::Summary;
 use swarmshow::config::{Scenario, ValidScenario};
 use swarmshow::faults::Fault;
-use swarmshow::log::{EventKind, RunLog, first_difference};
-use swarmshow::run::run_in_process;
-use swarmshow::transport::Layout;
+use swarmshow::log::{EventKind, RunLog};
+
+use flying::{Threads, agrees_with, plan, sequential};
 
 fn scenario(rel: &str) -> ValidScenario {
     Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)).expect("valid scenario")
 }
 
-fn fly(s: &ValidScenario, layout: Layout, dir: &TempDir) -> Summary {
-    run_in_process(s, None, layout, &dir.0, false).expect("flight completes")
-}
-
+/// `s` logged at every tick flies the same in the threads layout as sequentially
+/// (frame by frame), each run planning its own path; returns the sequential summary.
 fn same_in_both_layouts(s: ValidScenario, name: &str) -> Summary {
     let s = s.edited(|s| s.simulation.log_every = 1).expect("valid");
     let (a, b) = (
         TempDir::new(&format!("{name}-seq")),
         TempDir::new(&format!("{name}-thr")),
     );
-    let seq = fly(&s, Layout::Sequential, &a);
-    let thr = fly(&s, Layout::Threads, &b);
-    let la = RunLog::read(&a.0.join("log.bin")).expect("log");
-    let lb = RunLog::read(&b.0.join("log.bin")).expect("log");
-    if let Some((tick, drone)) = first_difference(&la, &lb) {
-        panic!("{name}: sequential and threads differ first at tick {tick}, drone {drone}");
-    }
-    assert_eq!(seq.hash, thr.hash, "{name}");
-    assert_eq!(seq.lost_drones, thr.lost_drones, "{name}");
+    let seq = sequential(&s, None, &a.0);
+    let what = format!("{name}: sequential vs threads");
+    agrees_with::<Threads>(&what, &s, &plan(&s), (&a.0, &seq), &b.0, "");
     seq
 }
 
@@ -76,7 +69,7 @@ fn link_drop_delay_and_packet_loss_are_layout_independent() {
         let clean = s.edited(|c| c.faults.clear()).expect("valid");
         let dir = TempDir::new(&format!("{name}-clean"));
         assert_ne!(
-            fly(&clean, Layout::Sequential, &dir).hash,
+            sequential(&clean, None, &dir.0).hash,
             summary.hash,
             "{name} had no effect"
         );
@@ -111,7 +104,7 @@ fn thirty_percent_packet_loss_keeps_sixteen_drones_in_formation() {
         })
         .expect("valid");
     let dir_clean = TempDir::new("loss16-clean");
-    let clean = fly(&s, Layout::Sequential, &dir_clean);
+    let clean = sequential(&s, None, &dir_clean.0);
     let s = s
         .edited(|s| {
             s.faults = vec![Fault::PacketLoss {
@@ -124,7 +117,7 @@ fn thirty_percent_packet_loss_keeps_sixteen_drones_in_formation() {
         })
         .expect("valid");
     let dir = TempDir::new("loss16");
-    let lossy = fly(&s, Layout::Sequential, &dir);
+    let lossy = sequential(&s, None, &dir.0);
     assert_ne!(clean.hash, lossy.hash);
     assert_eq!(lossy.rs_violations, 0, "{lossy}");
     // Bound: measured RMS with 30 % loss stays within 10 % of the clean flight (plus
@@ -141,7 +134,7 @@ fn thirty_percent_packet_loss_keeps_sixteen_drones_in_formation() {
 fn losing_the_only_pinned_drone_is_reported_and_the_rest_coast_together() {
     let s = scenario("config/faults/crash_pinned.toml");
     let dir = TempDir::new("pinned");
-    let summary = fly(&s, Layout::Sequential, &dir);
+    let summary = sequential(&s, None, &dir.0);
     assert_eq!(summary.lost_drones, vec![0]);
     let first = summary.connectivity.first().expect("initial point");
     let last = summary.connectivity.last().expect("after the loss");

@@ -4,30 +4,27 @@
 //! bit), and another seed gives another flight.
 
 mod common;
+mod flying;
 
 use common::TempDir;
 use std::path::Path;
 
 use swarmshow::analysis::Summary;
 use swarmshow::config::{Scenario, ValidScenario};
-use swarmshow::log::{RunLog, first_difference};
-use swarmshow::run::run_in_process;
-use swarmshow::transport::Layout;
+use swarmshow::log::RunLog;
+
+use flying::{Threads, agrees_with, assert_same_flight, plan, sequential};
 
 fn paper() -> ValidScenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper.toml");
     Scenario::load(&path).expect("config/paper.toml is valid")
 }
 
-fn fly(s: &ValidScenario, layout: Layout, dir: &TempDir) -> Summary {
-    run_in_process(s, None, layout, &dir.0, false).expect("flight completes")
-}
-
 #[test]
 fn paper_scenario_is_safe_and_returns_to_formation() {
     let dir = TempDir::new("paper-safe");
     let s = paper();
-    let summary = fly(&s, Layout::Sequential, &dir);
+    let summary = sequential(&s, None, &dir.0);
     assert_eq!(summary.drones, 3);
     assert_eq!(summary.rs_violations, 0, "{summary}");
     assert!(summary.min_separation_m > s.apf.r_s, "{summary}");
@@ -77,33 +74,32 @@ fn short(s: ValidScenario) -> ValidScenario {
     .expect("a 6 s flight is valid")
 }
 
-fn assert_same_flight(a: &TempDir, b: &TempDir) {
-    let la = RunLog::read(&a.0.join("log.bin")).expect("log a");
-    let lb = RunLog::read(&b.0.join("log.bin")).expect("log b");
-    if let Some((tick, drone)) = first_difference(&la, &lb) {
-        panic!("runs differ first at tick {tick}, drone {drone}");
-    }
-    assert_eq!(la.hash, lb.hash);
-}
-
 #[test]
 fn two_runs_give_the_same_hash() {
+    // Each run plans its own path: the planner is part of the pure function.
     let s = short(paper());
     let (a, b) = (TempDir::new("det-a"), TempDir::new("det-b"));
-    let ha = fly(&s, Layout::Sequential, &a).hash;
-    let hb = fly(&s, Layout::Sequential, &b).hash;
-    assert_same_flight(&a, &b);
-    assert_eq!(ha, hb);
+    let ra = sequential(&s, None, &a.0);
+    let rb = sequential(&s, None, &b.0);
+    assert_same_flight("run A vs run B", (&a.0, &ra), (&b.0, &rb));
+    assert_eq!(ra.hash, rb.hash);
 }
 
 #[test]
 fn threads_give_the_sequential_hash() {
     let s = short(paper());
     let (a, b) = (TempDir::new("lay-seq"), TempDir::new("lay-thr"));
-    let ha = fly(&s, Layout::Sequential, &a).hash;
-    let hb = fly(&s, Layout::Threads, &b).hash;
-    assert_same_flight(&a, &b);
-    assert_eq!(ha, hb);
+    let seq = sequential(&s, None, &a.0);
+    // Planned again for the threads run, as each run plans its own.
+    let thr = agrees_with::<Threads>(
+        "sequential vs threads",
+        &s,
+        &plan(&s),
+        (&a.0, &seq),
+        &b.0,
+        "",
+    );
+    assert_eq!(seq.hash, thr.summary.hash);
 }
 
 #[test]
@@ -115,8 +111,8 @@ fn another_seed_gives_another_hash() {
         .expect("another seed is valid");
     let (a, b) = (TempDir::new("seed-a"), TempDir::new("seed-b"));
     assert_ne!(
-        fly(&s, Layout::Sequential, &a).hash,
-        fly(&other, Layout::Sequential, &b).hash
+        sequential(&s, None, &a.0).hash,
+        sequential(&other, None, &b.0).hash
     );
 }
 
@@ -130,7 +126,7 @@ fn a_single_drone_flight_round_trips_its_summary() {
         .edited(|s| s.simulation.log_every = 100)
         .expect("valid");
     let dir = TempDir::new("single");
-    let flown = fly(&s, Layout::Sequential, &dir);
+    let flown = sequential(&s, None, &dir.0);
     assert!(flown.min_separation_m.is_infinite());
     let text = std::fs::read_to_string(dir.0.join("summary.json")).expect("summary");
     let back: Summary = serde_json::from_str(&text).expect("summary.json reads back");
@@ -148,7 +144,7 @@ fn a_flight_shorter_than_the_settling_time_round_trips_its_summary() {
         })
         .expect("valid");
     let dir = TempDir::new("unsettled");
-    let flown = fly(&s, Layout::Sequential, &dir);
+    let flown = sequential(&s, None, &dir.0);
     assert!(flown.rms_formation_error_m.is_nan());
     let text = std::fs::read_to_string(dir.0.join("summary.json")).expect("summary");
     let back: Summary = serde_json::from_str(&text).expect("summary.json reads back");
@@ -177,7 +173,7 @@ fn the_translational_observer_estimates_the_wind_while_the_tilt_saturates() {
         })
         .expect("valid");
     let dir = TempDir::new("tdo-saturated");
-    let summary = fly(&s, Layout::Sequential, &dir);
+    let summary = sequential(&s, None, &dir.0);
     let log = RunLog::read(&dir.0.join("log.bin")).expect("log");
     let last = log.frames.last().expect("frames");
     assert!(last.alive.iter().all(|&a| a), "every drone flew to the end");

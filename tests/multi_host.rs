@@ -2,97 +2,52 @@
 //! host its own iceoryx2 domain (prefix, root, bell), nothing shared between them but
 //! the Zenoh connection on loopback. Behind the `multi-host` feature; without it, the
 //! request is refused with exit status 2.
+//!
+//! The lockstep contracts (same flight, crash, freeze, link faults, stop) run over the
+//! bridge in tests/conformance.rs, as for every backend. Here: bigger generated swarms
+//! over two and three hosts are the sequential flight (the shared
+//! `flying::same_as_sequential` with the `Bridge` backend), scheduled faults across
+//! hosts, a host's agent killed in mid-flight, and the `swarmshow hosts` listing.
 
 mod common;
+#[cfg(feature = "multi-host")]
+mod flying;
 
 use std::io::Read;
 use std::path::Path;
-#[cfg(feature = "multi-host")]
-use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use common::*;
-
-/// A free TCP port on loopback (bound, read, released).
 #[cfg(feature = "multi-host")]
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a loopback port");
-    l.local_addr().expect("its address").port()
-}
-
-/// A hosts file of `hosts` hosts on loopback, every host but 0 under its own
-/// iceoryx2 root inside `base`.
-#[cfg(feature = "multi-host")]
-fn hosts_file(hosts: usize, base: &Path) -> swarmshow::hosts::HostsFile {
-    let mut file = swarmshow::hosts::HostsFile::loopback(hosts, free_port());
-    for (h, spec) in file.hosts.iter_mut().enumerate().skip(1) {
-        spec.iox_root = Some(base.join(format!("iox-h{h}")));
-    }
-    file
-}
-
-/// Everything with `prefix` in /dev/shm or under `root` (recursively).
-#[cfg(feature = "multi-host")]
-fn files_with(prefix: &str, root: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![PathBuf::from("/dev/shm"), root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            let path = e.path();
-            if e.file_name().to_string_lossy().contains(prefix) {
-                out.push(path.clone());
-            }
-            if d != Path::new("/dev/shm") && path.is_dir() {
-                stack.push(path);
-            }
-        }
-    }
-    out
-}
-
-/// Nothing of any host's domain is left in shared memory or its iceoryx2 root.
-#[cfg(feature = "multi-host")]
-fn assert_no_domain_leftovers(run: &str, file: &swarmshow::hosts::HostsFile) {
-    assert_no_leftovers(run);
-    for (h, spec) in file.hosts.iter().enumerate().skip(1) {
-        let root = spec.iox_root.clone().expect("own root");
-        let left = files_with(&format!("swarmshow_{run}-h{h}_"), &root);
-        assert!(
-            left.is_empty(),
-            "host {h} left shared memory behind: {left:?}"
-        );
-    }
-}
+use flying::{Bridge, assert_no_domain_leftovers, hosts_file};
 
 #[cfg(feature = "multi-host")]
-mod flying {
+mod bridged {
     use super::*;
-    use swarmshow::hosts::Placement;
-    use swarmshow::launch::{LaunchOptions, launch};
-    use swarmshow::transport::Layout;
+    use swarmshow::hosts::{HostsFile, Placement};
     use swarmshow::transport::iox::Topology;
 
-    /// Fly a generated swarm of `n` over `hosts` hosts and sequentially, with the
-    /// faults `faults(placement)` scheduled; the same hash, nothing left on any domain,
-    /// and bytes crossed hosts. Returns the multi-host run's summary.
-    fn same_as_one_host(
+    /// Fly a generated swarm of `n` over `HOSTS` hosts ([`Bridge`]) and sequentially,
+    /// with the faults `faults(placement)` scheduled: the same flight frame by frame,
+    /// no unscheduled loss, and the bridge backend's own checks (bytes crossed hosts
+    /// over the cut edges, one agent per other host, nothing left on any domain).
+    /// Returns the multi-host run's summary.
+    fn same_as_one_host<const HOSTS: usize>(
         tag: &str,
-        hosts: usize,
         n: usize,
         faults: impl FnOnce(&Placement) -> Vec<swarmshow::faults::Fault>,
     ) -> swarmshow::analysis::Summary {
         let run = run_id(tag);
         let base = scratch(&run);
-        let file = hosts_file(hosts, &base);
         let scenario = tiny(300)
             .with_generated_swarm(n)
             .expect("a generated swarm");
-        let topology = Topology::of(&scenario);
-        let placement = Placement::for_hosts(&file, &topology.neighbours).expect("placement");
+        let topology = Topology::of(&scenario.graph());
+        // The placement depends on the number of hosts and the graph only, so any
+        // loopback file of HOSTS hosts gives the one the flight will have.
+        let placement = Placement::for_hosts(&hosts_file(HOSTS, &base), &topology.neighbours)
+            .expect("placement");
         let faults = faults(&placement);
         let scenario = scenario
             .edited(|s| s.faults.extend(faults))
@@ -101,7 +56,7 @@ mod flying {
             placement.cut_edges(&topology.neighbours) > 0,
             "the split must cut edges, or no share crosses hosts"
         );
-        if hosts == 3 {
+        if HOSTS == 3 {
             // Shares between hosts 1 and 2 then travel through host 0.
             assert!(
                 placement
@@ -113,64 +68,34 @@ mod flying {
             );
         }
         let r2 = run.clone();
-        let (flown, reference) = watchdog(&run, Duration::from_secs(240), move || {
-            let mut opts = LaunchOptions::new(scenario.clone());
-            opts.run_id = Some(r2.clone());
-            opts.out = Some(base.join("hosts"));
-            opts.bin_dir = Some(bin_dir());
-            opts.hosts = Some(file.clone());
-            opts.timeout = Some(bound(Duration::from_secs(60)));
-            let flown = launch(&opts).expect("the multi-host run flies");
-            let mut seq = LaunchOptions::new(scenario);
-            seq.layout = Layout::Sequential;
-            seq.out = Some(base.join("sequential"));
-            let reference = launch(&seq).expect("the sequential run flies");
-            (flown, reference)
+        let flown = watchdog(&run, Duration::from_secs(240), move || {
+            let c = flying::same_as_sequential::<Bridge<HOSTS>>(&scenario, &base, &r2);
+            let file = HostsFile::load(&c.flown.dir.join("hosts.toml")).expect("hosts.toml");
+            let flown_placement =
+                Placement::for_hosts(&file, &topology.neighbours).expect("placement");
+            assert_eq!(
+                flown_placement.as_slice(),
+                placement.as_slice(),
+                "the run's placement is the one its faults were chosen on"
+            );
+            let _ = std::fs::remove_dir_all(&base);
+            c.flown.summary
         });
-        assert_eq!(flown.summary.drones as usize, n);
-        assert_eq!(flown.summary.events, reference.summary.events);
-        assert_eq!(
-            flown.summary.hash, reference.summary.hash,
-            "{hosts} hosts must fly as one"
-        );
-        assert!(flown.summary.unscheduled_losses.is_empty());
-        assert!(flown.leftovers.is_empty(), "{:?}", flown.leftovers);
-        let stats = flown.stats.expect("processes.json");
-        let bridge = stats.bridge.expect("bridge statistics");
-        assert_eq!(bridge.hosts, hosts);
-        assert_eq!(bridge.cut_edges, placement.cut_edges(&topology.neighbours));
-        assert!(bridge.bytes_down_per_tick > 0.0 && bridge.bytes_up_per_tick > 0.0);
-        // The launcher started the plant, host 0's drones and one agent per other host.
-        let agents = flown
-            .processes
-            .iter()
-            .filter(|p| p.name.starts_with("host "))
-            .count();
-        assert_eq!(agents, hosts - 1);
-        assert_eq!(
-            flown.processes.len(),
-            1 + (hosts - 1) + placement.drones_on(0).len()
-        );
-        let f = hosts_file_of(&flown.dir);
-        assert_no_domain_leftovers(&run, &f);
-        flown.summary
-    }
-
-    /// The hosts file the run directory holds.
-    fn hosts_file_of(dir: &Path) -> swarmshow::hosts::HostsFile {
-        swarmshow::hosts::HostsFile::load(&dir.join("hosts.toml")).expect("hosts.toml")
+        assert_eq!(flown.drones as usize, n);
+        assert!(flown.unscheduled_losses.is_empty());
+        flown
     }
 
     #[test]
     fn two_hosts_fly_16_drones_as_one_host() {
-        let s = same_as_one_host("mh2", 2, 16, |_| Vec::new());
+        let s = same_as_one_host::<2>("mh2", 16, |_| Vec::new());
         assert!(s.events.is_empty(), "{:?}", s.events);
     }
 
     /// Three hosts: the shares between hosts 1 and 2 go through host 0.
     #[test]
     fn three_hosts_fly_24_drones_as_one_host() {
-        same_as_one_host("mh3", 3, 24, |_| Vec::new());
+        same_as_one_host::<3>("mh3", 24, |_| Vec::new());
     }
 
     /// Scheduled faults on the far side of the bridge fly as on one host: a crash of a
@@ -180,7 +105,7 @@ mod flying {
     fn faults_across_hosts_fly_as_on_one_host() {
         use swarmshow::faults::Fault;
         let mut crashed = 0;
-        let s = same_as_one_host("mhfault", 2, 16, |p| {
+        let s = same_as_one_host::<2>("mhfault", 16, |p| {
             crashed = p.drones_on(1)[2];
             vec![
                 Fault::Crash {
@@ -236,7 +161,7 @@ fn children_with(parent: i32, word: &str) -> Vec<i32> {
 fn killing_a_hosts_agent_loses_its_drones_and_the_run_completes() {
     let run = run_id("mhkill");
     let base = scratch(&run);
-    let file = hosts_file(2, &base);
+    let file = hosts_file(2, &base.join("run"));
     let hosts_path = base.join("hosts.toml");
     std::fs::write(&hosts_path, file.to_toml()).expect("write hosts.toml");
     let config = base.join("tiny.toml");
@@ -314,7 +239,9 @@ fn killing_a_hosts_agent_loses_its_drones_and_the_run_completes() {
     .expect("summary parses");
     let file = swarmshow::hosts::HostsFile::load(&dir.join("hosts.toml")).expect("hosts.toml");
     let topology = swarmshow::transport::iox::Topology::of(
-        &swarmshow::config::Scenario::load(&dir.join("scenario.toml")).expect("scenario"),
+        &swarmshow::config::Scenario::load(&dir.join("scenario.toml"))
+            .expect("scenario")
+            .graph(),
     );
     let placement =
         swarmshow::hosts::Placement::for_hosts(&file, &topology.neighbours).expect("placement");

@@ -11,6 +11,7 @@
 //! a watchdog that kills its processes and fails instead of hanging.
 
 mod common;
+mod flying;
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -21,112 +22,50 @@ use std::time::{Duration, Instant};
 use swarmshow::analysis::Summary;
 use swarmshow::config::{Scenario, ValidScenario};
 use swarmshow::launch::{LaunchOptions, launch, prepare_run_dir};
-use swarmshow::log::{RunLog, first_difference};
 use swarmshow::transport::Layout;
 use swarmshow::transport::iox;
 
 use common::*;
+use flying::*;
 
-/// Fly `scenario` with `launch` in `layout` into `dir`.
-fn fly(scenario: &ValidScenario, layout: Layout, dir: &Path, run: &str) -> Summary {
-    fly_plan(scenario, None, layout, dir, run)
-}
-
-/// [`fly`] with a given plan.
-fn fly_plan(
-    scenario: &ValidScenario,
-    plan: Option<swarmshow::planning::Plan>,
-    layout: Layout,
-    dir: &Path,
-    run: &str,
-) -> Summary {
-    let mut o = LaunchOptions::new(scenario.clone());
-    o.plan = plan;
-    o.layout = layout;
-    o.out = Some(dir.to_path_buf());
-    o.run_id = Some(run.to_string());
-    o.bin_dir = Some(bin_dir());
-    o.timeout = Some(bound(Duration::from_secs(240)));
-    match launch(&o) {
-        Ok(r) => {
-            assert!(
-                r.leftovers.is_empty(),
-                "leftovers after {layout:?}: {:?}",
-                r.leftovers
-            );
-            if layout == Layout::Processes {
-                assert_eq!(r.processes.len(), scenario.n() + 1);
-                let crashing = |name: &str| {
-                    scenario.faults.iter().any(|f| {
-                        matches!(f, swarmshow::faults::Fault::Crash { drone, .. }
-                            if name == format!("drone {drone}"))
-                    })
-                };
-                assert!(
-                    r.processes.iter().all(|p| p.success() || crashing(&p.name)),
-                    "{:?}",
-                    r.processes
-                );
-            }
-            r.summary
-        }
-        Err(e) => panic!("{layout:?} run {run} failed: {e}"),
-    }
-}
-
-/// Assert two runs have the same hash; on a mismatch name the first differing tick
-/// and drone from their logs (written with log_every = 1).
-fn assert_same_flight(a: (&str, &Path, &Summary), b: (&str, &Path, &Summary)) {
-    if a.2.hash == b.2.hash {
-        assert_eq!(a.2.ticks, b.2.ticks);
-        return;
-    }
-    let la = RunLog::read(&a.1.join("log.bin")).expect("read log a");
-    let lb = RunLog::read(&b.1.join("log.bin")).expect("read log b");
-    match first_difference(&la, &lb) {
-        Some((tick, drone)) => panic!(
-            "{} hash {} != {} hash {}: first difference at tick {tick}, drone {drone}",
-            a.0, a.2.hash, b.0, b.2.hash
-        ),
-        None => panic!(
-            "{} hash {} != {} hash {}, but the recorded frames agree",
-            a.0, a.2.hash, b.0, b.2.hash
-        ),
-    }
-}
-
-/// Sequential, threads and two process runs of `scenario` all fly the same flight.
-/// Returns the sequential flight's summary.
+/// Sequential, threads and two process runs of `scenario` all fly the same flight, frame
+/// by frame (processes == threads == sequential, process run A == process run B), and
+/// no process run leaves anything behind. Returns the sequential flight's summary.
 fn all_layouts_agree(scenario: ValidScenario, tag: &str) -> Summary {
     let run = run_id(tag);
     let base = scratch(&run);
     let run2 = run.clone();
     watchdog(&run, Duration::from_secs(300), move || {
         // Plan once: every layout flies the same plan file.
-        let plan = swarmshow::run::plan_scenario(&scenario, false).expect("plan");
-        let fly = |s: &ValidScenario, layout: Layout, dir: &Path, run: &str| {
-            fly_plan(s, Some(plan.clone()), layout, dir, run)
-        };
-        let dir = |name: &str| base.join(name);
-        let seq = fly(&scenario, Layout::Sequential, &dir("sequential"), &run2);
-        let thr = fly(&scenario, Layout::Threads, &dir("threads"), &run2);
-        let p1 = fly(&scenario, Layout::Processes, &dir("processes-a"), &run2);
-        assert_no_leftovers(&run2);
-        let p2 = fly(&scenario, Layout::Processes, &dir("processes-b"), &run2);
-        assert_no_leftovers(&run2);
-        assert_eq!(p1.layout, "processes");
-        let d = |n: &str| dir(n);
-        assert_same_flight(
-            ("sequential", &d("sequential"), &seq),
-            ("threads", &d("threads"), &thr),
+        let plan = plan(&scenario);
+        let s = &scenario;
+        let seq_dir = base.join("sequential");
+        let seq = fly::<Sequential>(s, &plan, &seq_dir, &run2).summary;
+        let reference = (seq_dir.as_path(), &seq);
+        agrees_with::<Threads>(
+            "sequential vs threads",
+            s,
+            &plan,
+            reference,
+            &base.join("threads"),
+            &run2,
         );
-        assert_same_flight(
-            ("sequential", &d("sequential"), &seq),
-            ("processes", &d("processes-a"), &p1),
+        let a_dir = base.join("processes-a");
+        let a = agrees_with::<Processes>(
+            "sequential vs processes",
+            s,
+            &plan,
+            reference,
+            &a_dir,
+            &run2,
         );
-        assert_same_flight(
-            ("processes run A", &d("processes-a"), &p1),
-            ("processes run B", &d("processes-b"), &p2),
+        agrees_with::<Processes>(
+            "processes run A vs processes run B",
+            s,
+            &plan,
+            (&a_dir, &a.summary),
+            &base.join("processes-b"),
+            &run2,
         );
         let _ = std::fs::remove_dir_all(&base);
         seq
@@ -158,14 +97,9 @@ fn a_crashed_drone_process_is_lost_at_the_same_tick_in_every_layout() {
     let base = scratch(&run);
     let run2 = run.clone();
     watchdog(&run, Duration::from_secs(120), move || {
-        let seq = fly(&s, Layout::Sequential, &base.join("sequential"), &run2);
-        let p = fly(&s, Layout::Processes, &base.join("processes"), &run2);
-        assert_eq!(seq.lost_drones, vec![2]);
-        assert_eq!(p.lost_drones, vec![2]);
-        assert_same_flight(
-            ("sequential", &base.join("sequential"), &seq),
-            ("processes", &base.join("processes"), &p),
-        );
+        let c = same_as_sequential::<Processes>(&s, &base, &run2);
+        assert_eq!(c.reference.summary.lost_drones, vec![2]);
+        assert_eq!(c.flown.summary.lost_drones, vec![2]);
         assert_no_leftovers(&run2);
     });
 }
@@ -230,21 +164,17 @@ fn lost_wake_ups_cost_time_never_the_flight() {
     let run2 = run.clone();
     watchdog(&run, Duration::from_secs(180), move || {
         let s = tiny(200);
-        let plan = swarmshow::run::plan_scenario(&s, false).expect("plan");
-        let seq = fly_plan(
-            &s,
-            Some(plan.clone()),
-            Layout::Sequential,
-            &base.join("seq"),
-            &run2,
-        );
-        let mut o = LaunchOptions::new(s.clone());
-        o.plan = Some(plan);
-        o.out = Some(base.join("muted"));
-        o.run_id = Some(run2.clone());
-        o.bin_dir = Some(bin_dir());
-        o.timeout = Some(bound(Duration::from_secs(150)));
-        o.echo_stderr = false;
+        let plan = plan(&s);
+        let seq_dir = base.join("seq");
+        let seq = fly::<Sequential>(&s, &plan, &seq_dir, &run2).summary;
+        let muted = base.join("muted");
+        let flight = Flight {
+            scenario: &s,
+            plan: &plan,
+            dir: &muted,
+            run: &run2,
+        };
+        let mut o = Processes::options(&flight);
         o.child_env = [
             (iox::bell::MUTE_VAR, "1"),
             ("SWARMSHOW_IOX_SPINS", "0"),
@@ -256,8 +186,8 @@ fn lost_wake_ups_cost_time_never_the_flight() {
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .collect();
         let r = launch(&o).expect("the muted run completes");
-        assert!(r.leftovers.is_empty(), "leftovers: {:?}", r.leftovers);
-        assert!(r.processes.iter().all(|p| p.success()), "{:?}", r.processes);
+        // Every process exited 0 (no crash is scheduled), nothing is left.
+        Processes::check(&flight, &r);
         let stats = r.stats.expect("the plant's statistics");
         // Drones need time to answer, so the plant sleeps on most ticks; with no wake-up
         // ever sent, such a sleep can only end by its slice.
@@ -273,12 +203,9 @@ fn lost_wake_ups_cost_time_never_the_flight() {
             r.summary.lost_drones
         );
         assert_same_flight(
-            ("sequential", &base.join("seq"), &seq),
-            (
-                "processes with every wake-up lost",
-                &base.join("muted"),
-                &r.summary,
-            ),
+            "sequential vs processes with every wake-up lost",
+            (&seq_dir, &seq),
+            (&muted, &r.summary),
         );
         assert_no_leftovers(&run2);
     });
@@ -487,12 +414,8 @@ fn killing_the_plant_stops_every_drone_within_a_second() {
             "a killed plant leaves stale resources"
         );
         let again = tiny(100);
-        let summary = fly(
-            &again,
-            Layout::Processes,
-            &dir.with_file_name("again"),
-            &run2,
-        );
+        let summary =
+            fly::<Processes>(&again, &plan(&again), &dir.with_file_name("again"), &run2).summary;
         assert_eq!(summary.ticks, 100);
         assert_no_leftovers(&run2);
     });
@@ -605,11 +528,13 @@ fn launch_sh_flies_the_same_as_the_launcher() {
         let by_script =
             swarmshow::launch::read_summary(&sh_dir.join("summary.json")).expect("summary");
         let s = tiny(300).with_generated_swarm(6).expect("6 drones");
-        let launched_dir = base.join("by-launch");
-        let launched = fly(&s, Layout::Processes, &launched_dir, &run2);
-        assert_same_flight(
-            ("launch.sh", &sh_dir, &by_script),
-            ("launch", &launched_dir, &launched),
+        agrees_with::<Processes>(
+            "launch.sh vs launch",
+            &s,
+            &plan(&s),
+            (&sh_dir, &by_script),
+            &base.join("by-launch"),
+            &run2,
         );
         assert_eq!(by_script.drones, 6);
     });
@@ -711,9 +636,11 @@ fn first_seconds(scenario: ValidScenario, seconds: f64) -> ValidScenario {
 /// flight in processes, threads and sequential.
 #[test]
 fn small_show_flies_the_same_in_every_layout() {
-    let (scenario, show) =
-        swarmshow::show::fly::load_scenario(&repo().join("config/shows/small_calm.toml"))
-            .expect("show scenario");
+    let (scenario, show) = swarmshow::show::fly::load_scenario(
+        &repo().join("config/shows/small_calm.toml"),
+        swarmshow::workers::Workers::Here,
+    )
+    .expect("show scenario");
     assert!(show.is_some_and(|s| s.len() == 16));
     let seq = all_layouts_agree(first_seconds(scenario, 20.0), "show");
     assert_eq!(seq.ticks, 10_000);
@@ -724,9 +651,11 @@ fn small_show_flies_the_same_in_every_layout() {
 /// slot (its move takes under 12 s: `tests/show_flight.rs`).
 #[test]
 fn a_spare_takeover_flies_the_same_in_every_layout() {
-    let (scenario, _) =
-        swarmshow::show::fly::load_scenario(&repo().join("config/shows/small_spare.toml"))
-            .expect("show scenario");
+    let (scenario, _) = swarmshow::show::fly::load_scenario(
+        &repo().join("config/shows/small_spare.toml"),
+        swarmshow::workers::Workers::Here,
+    )
+    .expect("show scenario");
     let scenario = scenario
         .edited(|s| {
             s.simulation.duration_s = Some(24.0);

@@ -5,6 +5,7 @@
 //! so is a run whose log would exceed its budget.
 
 mod common;
+mod flying;
 
 use std::os::unix::process::CommandExt;
 use std::path::Path;
@@ -13,8 +14,9 @@ use std::time::Duration;
 
 use swarmshow::config::{Scenario, ValidScenario};
 use swarmshow::log::EventKind;
-use swarmshow::run::{PARALLEL_MIN_DRONES, run_in_process};
-use swarmshow::transport::Layout;
+use swarmshow::run::PARALLEL_MIN_DRONES;
+
+use flying::{Parallel, same_as_sequential, sequential};
 
 fn paper() -> ValidScenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper.toml");
@@ -34,10 +36,9 @@ fn a_thousand_drones_fly_the_same_bits_sequential_and_parallel() {
         })
         .expect("valid");
     let dir = common::scratch(&common::run_id("scale1000"));
-    let seq = run_in_process(&s, None, Layout::Sequential, &dir.join("seq"), false)
-        .expect("sequential flight");
-    let par = run_in_process(&s, None, Layout::Parallel, &dir.join("par"), false)
-        .expect("parallel flight");
+    // The same recorded frames, hash, losses and events; the layout is named (`fly`).
+    let c = same_as_sequential::<Parallel>(&s, &dir, "");
+    let (seq, par) = (&c.reference.summary, &c.flown.summary);
     assert_eq!(seq.ticks, 150);
     assert_eq!(seq.drones, 1000);
     assert_eq!(par.layout, "parallel");
@@ -70,10 +71,8 @@ fn a_faulted_big_swarm_flies_the_same_bits_on_the_pool() {
     s.simulation.duration_s = Some(0.2);
     let s = s.validated().expect("valid");
     let dir = common::scratch(&common::run_id("scalefaults"));
-    let seq = run_in_process(&s, None, Layout::Sequential, &dir.join("seq"), false)
-        .expect("sequential flight");
-    let par = run_in_process(&s, None, Layout::Parallel, &dir.join("par"), false)
-        .expect("parallel flight");
+    let c = same_as_sequential::<Parallel>(&s, &dir, "");
+    let (seq, par) = (&c.reference.summary, &c.flown.summary);
     assert_eq!(seq.lost_drones, vec![5, 77]);
     assert_eq!(seq.lost_drones, par.lost_drones);
     assert_eq!(seq.hash, par.hash);
@@ -96,7 +95,7 @@ fn perception_cut_short_is_recorded_once_per_drone() {
     s.simulation.duration_s = Some(0.02);
     let s = s.validated().expect("valid");
     let dir = common::scratch(&common::run_id("truncated"));
-    let summary = run_in_process(&s, None, Layout::Sequential, &dir, false).expect("flight");
+    let summary = sequential(&s, None, &dir);
     let cut: Vec<_> = summary
         .events
         .iter()

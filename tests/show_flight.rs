@@ -6,26 +6,21 @@
 //! the minimum distance. (The same flight in every layout: `tests/processes.rs`.)
 
 mod common;
-
-use std::path::Path;
+mod flying;
 
 use common::{TempDir, repo};
+use flying::sequential;
 use swarmshow::config::ValidScenario;
 use swarmshow::faults::Fault;
-use swarmshow::run::run_in_process;
 use swarmshow::show::files::check_run;
 use swarmshow::show::flown::FlownShow;
 use swarmshow::show::fly::load_scenario;
-use swarmshow::transport::Layout;
+use swarmshow::workers::Workers;
 
 fn scenario(name: &str) -> ValidScenario {
-    load_scenario(&repo().join("config/shows").join(name))
+    load_scenario(&repo().join("config/shows").join(name), Workers::Here)
         .expect("show scenario")
         .0
-}
-
-fn fly(s: &ValidScenario, dir: &Path) {
-    run_in_process(s, None, Layout::Sequential, dir, false).expect("flight completes");
 }
 
 /// Measured 0.007 m (release, seed 1); the bound leaves room for other seeds and
@@ -35,8 +30,9 @@ const CALM_DRIFT_BOUND_M: f64 = 0.05;
 #[test]
 fn calm_show_stays_within_the_drift_bound_and_passes_the_check() {
     let tmp = TempDir::new("show-calm");
-    fly(&scenario("small_calm.toml"), &tmp.0);
-    let (report, drift) = check_run(&tmp.0, |l| l, 4.0, &mut |_, _| {}).expect("check");
+    sequential(&scenario("small_calm.toml"), None, &tmp.0);
+    let (report, drift) =
+        check_run(&tmp.0, |l| l, 4.0, Workers::Here, &mut |_, _| {}).expect("check");
     for d in &drift.drones {
         assert!(
             d.all.max_m < CALM_DRIFT_BOUND_M,
@@ -63,8 +59,8 @@ fn translational_observer_cuts_the_hold_drift_under_steady_wind() {
         })
         .expect("valid");
     let (a, b) = (tmp.0.join("observer"), tmp.0.join("paper_law"));
-    fly(&with, &a);
-    fly(&without, &b);
+    sequential(&with, None, &a);
+    sequential(&without, None, &b);
     let da = FlownShow::from_run(&a).expect("read").drift();
     let db = FlownShow::from_run(&b).expect("read").drift();
     // The paper's law holds an offset of about |w|/K1 = 0.67/2 ≈ 0.3 m per axis scale;
@@ -85,7 +81,7 @@ fn translational_observer_cuts_the_hold_drift_under_steady_wind() {
 #[test]
 fn drones_report_their_designed_led_colour() {
     let tmp = TempDir::new("show-led");
-    fly(&scenario("small_calm.toml"), &tmp.0);
+    sequential(&scenario("small_calm.toml"), None, &tmp.0);
     let flown = FlownShow::from_run(&tmp.0).expect("read");
     let mut lit = 0;
     for (k, &t) in flown.times.iter().enumerate() {
@@ -109,7 +105,7 @@ fn a_drone_crashing_mid_show_goes_dark_and_the_others_keep_their_distance() {
     let s = scenario("small_calm.toml")
         .edited(|s| s.faults.push(Fault::Crash { drone: 5, tick }))
         .expect("valid");
-    fly(&s, &tmp.0);
+    sequential(&s, None, &tmp.0);
     let flown = FlownShow::from_run(&tmp.0).expect("read");
     let dt = 0.002;
     for (k, &t) in flown.times.iter().enumerate() {
@@ -118,7 +114,7 @@ fn a_drone_crashing_mid_show_goes_dark_and_the_others_keep_their_distance() {
             assert_eq!(flown.leds[k][5], [0, 0, 0], "drone 5 lit at t = {t}");
         }
     }
-    let (report, _) = check_run(&tmp.0, |l| l, 4.0, &mut |_, _| {}).expect("check");
+    let (report, _) = check_run(&tmp.0, |l| l, 4.0, Workers::Here, &mut |_, _| {}).expect("check");
     let lost = flown.design.names[5].clone();
     for v in report
         .violations
@@ -140,7 +136,7 @@ fn a_drone_crashing_mid_show_goes_dark_and_the_others_keep_their_distance() {
 fn exported_flight_reads_back_as_the_flown_samples() {
     let tmp = TempDir::new("show-export");
     let run = tmp.0.join("run");
-    fly(&scenario("small_wind.toml"), &run);
+    sequential(&scenario("small_wind.toml"), None, &run);
     let zip = tmp.0.join("flown.zip");
     let n = swarmshow::show::files::export_run(&run, &zip, 4.0, false).expect("export");
     assert_eq!(n, 16);
@@ -175,7 +171,7 @@ fn a_spare_takes_the_slot_of_a_crashed_drone() {
     let tmp = TempDir::new("show-spare");
     let s = scenario("small_spare.toml");
     assert_eq!(s.n(), 18, "16 show drones + 2 spares");
-    fly(&s, &tmp.0);
+    sequential(&s, None, &tmp.0);
     let flown = FlownShow::from_run(&tmp.0).expect("read");
     let (spare, tk) = flown
         .takeovers
@@ -218,7 +214,7 @@ fn a_spare_takes_the_slot_of_a_crashed_drone() {
 #[test]
 fn analyze_measures_a_show_run_against_its_design() {
     let tmp = TempDir::new("show-analyze");
-    fly(&scenario("small_spare.toml"), &tmp.0);
+    sequential(&scenario("small_spare.toml"), None, &tmp.0);
     let data = swarmshow::analysis::RunData::load(&tmp.0).expect("load the run");
     assert!(data.is_show());
     let analysis = swarmshow::analysis::analyze_data(&data);

@@ -11,10 +11,12 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use common::{TempDir, repo, swarmshow_exe};
+use swarmshow::run::worker_pool;
 use swarmshow::show::check::{Limits, ShowFrames, check};
 use swarmshow::show::files::{design_file, load};
 use swarmshow::show::skybrush::{read_zip, zip_bytes};
 use swarmshow::show::{EntryKind, Show};
+use swarmshow::workers::Workers;
 
 fn example() -> PathBuf {
     repo().join("config/shows/example.toml")
@@ -39,7 +41,7 @@ fn cli(args: &[&str]) -> (i32, String, String) {
 
 #[test]
 fn example_show_is_large_enough_and_passes_the_check() {
-    let d = design_file(&example(), &mut no_progress()).expect("example compiles");
+    let d = design_file(&example(), Workers::Here, &mut no_progress()).expect("example compiles");
     let show = &d.show;
     assert!(show.drones.len() >= 100, "{} drones", show.drones.len());
     let formations = d
@@ -57,8 +59,19 @@ fn example_show_is_large_enough_and_passes_the_check() {
         "duration {} s",
         show.duration_s
     );
-    let report = check(show, &show.limits, 4.0, &mut no_progress()).expect("check");
+    let report = check(show, &show.limits, 4.0, Workers::Here, &mut no_progress()).expect("check");
     assert!(report.passed(), "{report}");
+    // The same report, to the bit, on a pool of one thread per core.
+    let pool = worker_pool().expect("worker threads");
+    let pooled = check(
+        show,
+        &show.limits,
+        4.0,
+        Workers::Pool(&pool),
+        &mut no_progress(),
+    )
+    .expect("check");
+    assert_eq!(format!("{pooled:?}"), format!("{report:?}"));
     assert!(report.min_distance_m.is_some_and(|d| d >= 3.0));
 }
 
@@ -66,7 +79,7 @@ fn example_show_is_large_enough_and_passes_the_check() {
 /// and its position and velocity never jump.
 #[test]
 fn example_show_stays_within_its_limits_at_every_sample() {
-    let d = design_file(&example(), &mut no_progress()).expect("example compiles");
+    let d = design_file(&example(), Workers::Here, &mut no_progress()).expect("example compiles");
     let show = &d.show;
     let lim = &show.limits;
     let tol = 1.0 + 1e-9;
@@ -114,8 +127,15 @@ fn example_show_stays_within_its_limits_at_every_sample() {
 #[test]
 fn the_failing_example_fails_with_the_violations_it_lists() {
     let path = repo().join("config/shows/fails_check.toml");
-    let loaded = load(&path, &mut no_progress()).expect("compiles");
-    let report = check(&loaded.show, &loaded.limits, 4.0, &mut no_progress()).expect("check");
+    let loaded = load(&path, Workers::Here, &mut no_progress()).expect("compiles");
+    let report = check(
+        &loaded.show,
+        &loaded.limits,
+        4.0,
+        Workers::Here,
+        &mut no_progress(),
+    )
+    .expect("check");
     assert!(!report.passed());
     let count = |c: &str| report.violations.iter().filter(|v| v.check == c).count();
     assert_eq!(count("min_distance"), 20, "{report}");
@@ -148,8 +168,11 @@ fn the_failing_example_fails_with_the_violations_it_lists() {
 
 #[test]
 fn the_same_storyboard_gives_the_same_bytes() {
-    let a = design_file(&example(), &mut no_progress()).expect("compiles");
-    let b = design_file(&example(), &mut no_progress()).expect("compiles");
+    // Once on this thread, once on a pool: the threads a compilation is handed change
+    // nothing.
+    let pool = worker_pool().expect("worker threads");
+    let a = design_file(&example(), Workers::Here, &mut no_progress()).expect("compiles");
+    let b = design_file(&example(), Workers::Pool(&pool), &mut no_progress()).expect("compiles");
     let za = zip_bytes(&a.show.to_samples(4.0)).expect("zip");
     let zb = zip_bytes(&b.show.to_samples(4.0)).expect("zip");
     assert!(za == zb, "two compilations of one storyboard differ");
@@ -160,7 +183,7 @@ fn the_same_storyboard_gives_the_same_bytes() {
 fn skybrush_round_trip_is_byte_identical() {
     let tmp = TempDir::new("show-roundtrip");
     std::fs::create_dir_all(&tmp.0).expect("mkdir");
-    let d = design_file(&example(), &mut no_progress()).expect("compiles");
+    let d = design_file(&example(), Workers::Here, &mut no_progress()).expect("compiles");
     let first = tmp.0.join("first.zip");
     let second = tmp.0.join("second.zip");
     swarmshow::show::files::write_skybrush(&d.show, &first, 4.0).expect("write");
@@ -192,7 +215,7 @@ fn skybrush_round_trip_is_byte_identical() {
 #[test]
 fn a_skybrush_studio_zip_is_read_and_checked() {
     let fixture = repo().join("tests/fixtures/skybrush/skybrush_3drones.zip");
-    let loaded = load(&fixture, &mut no_progress()).expect("read the fixture");
+    let loaded = load(&fixture, Workers::Here, &mut no_progress()).expect("read the fixture");
     let names: Vec<String> = (0..loaded.show.drones())
         .map(|i| loaded.show.name(i))
         .collect();

@@ -36,6 +36,7 @@ use swarmshow::transport::Layout;
 use swarmshow::view::encode::{self, Decoded};
 use swarmshow::view::scene::{Scene, SceneKind};
 use swarmshow::view::{page, scene_of};
+use swarmshow::workers::Workers;
 
 const CHROMIUM: &str = "/usr/bin/chromium";
 const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
@@ -83,12 +84,12 @@ fn assert_round_trip(scene: &Scene, d: &Decoded) {
 #[test]
 fn a_designed_show_decodes_to_its_trajectories_within_the_step() {
     let path = repo().join("config/shows/small.toml");
-    let scene = scene_of(&path, 10.0).expect("scene");
+    let scene = scene_of(&path, 10.0, Workers::Here).expect("scene");
     assert_eq!(scene.kind, SceneKind::Designed);
     let d = decoded(&scene);
     assert_round_trip(&scene, &d);
     // Against the show itself (f64), not only the scene's f32 copy.
-    let loaded = swarmshow::show::files::load(&path, &mut |_, _| {}).expect("show");
+    let loaded = swarmshow::show::files::load(&path, Workers::Here, &mut |_, _| {}).expect("show");
     let mut kin = vec![Default::default(); loaded.show.drones()];
     for (k, &t) in scene.times.iter().enumerate() {
         loaded.show.fill(t, &mut kin);
@@ -109,7 +110,7 @@ fn a_designed_show_decodes_to_its_trajectories_within_the_step() {
 #[test]
 fn a_flown_show_with_a_crash_shows_the_loss_the_ghosts_and_the_violations() {
     let tmp = TempDir::new("view-crash");
-    let s = load_scenario(&repo().join("config/shows/small_calm.toml"))
+    let s = load_scenario(&repo().join("config/shows/small_calm.toml"), Workers::Here)
         .expect("scenario")
         .0
         .edited(|s| {
@@ -120,7 +121,7 @@ fn a_flown_show_with_a_crash_shows_the_loss_the_ghosts_and_the_violations() {
         })
         .expect("valid");
     run_in_process(&s, None, Layout::Sequential, &tmp.0, false).expect("flight");
-    let scene = scene_of(&tmp.0, 10.0).expect("scene");
+    let scene = scene_of(&tmp.0, 10.0, Workers::Here).expect("scene");
     assert_eq!(scene.kind, SceneKind::Flown);
     assert!(scene.ghosts.is_some());
     let lost = scene.lost_s[5].expect("drone 5 is lost");
@@ -156,7 +157,7 @@ fn the_paper_run_shows_slots_leader_path_and_obstacles() {
     let tmp = TempDir::new("view-paper");
     let s = swarmshow::config::Scenario::load(&repo().join("config/paper.toml")).expect("paper");
     run_in_process(&s, None, Layout::Sequential, &tmp.0, false).expect("flight");
-    let scene = scene_of(&tmp.0, 10.0).expect("scene");
+    let scene = scene_of(&tmp.0, 10.0, Workers::Here).expect("scene");
     assert_eq!(scene.kind, SceneKind::Run);
     assert_eq!(scene.drones(), 3);
     assert!(scene.ghosts.is_some(), "slots");
@@ -169,14 +170,15 @@ fn the_paper_run_shows_slots_leader_path_and_obstacles() {
 
 #[test]
 fn bad_input_is_refused_with_the_path() {
-    let e = scene_of(Path::new("no/such/show.toml"), 10.0).expect_err("missing");
+    let e = scene_of(Path::new("no/such/show.toml"), 10.0, Workers::Here).expect_err("missing");
     assert!(e.is_bad_input());
     assert!(e.to_string().contains("no/such/show.toml"), "{e}");
-    let e = scene_of(&repo().join("config/shows/small.toml"), -1.0).expect_err("fps");
+    let e =
+        scene_of(&repo().join("config/shows/small.toml"), -1.0, Workers::Here).expect_err("fps");
     assert!(e.to_string().contains("--fps"), "{e}");
     let tmp = TempDir::new("view-empty");
     std::fs::create_dir_all(&tmp.0).expect("dir");
-    let e = scene_of(&tmp.0, 10.0).expect_err("empty dir");
+    let e = scene_of(&tmp.0, 10.0, Workers::Here).expect_err("empty dir");
     assert!(e.to_string().contains("scenario.toml"), "{e}");
 }
 
@@ -445,7 +447,12 @@ fn the_page_plays_in_headless_chromium() {
     }
     let tmp = TempDir::new("view-browser");
     std::fs::create_dir_all(&tmp.0).expect("dir");
-    let scene = scene_of(&repo().join("config/shows/example.toml"), 10.0).expect("scene");
+    let scene = scene_of(
+        &repo().join("config/shows/example.toml"),
+        10.0,
+        Workers::Here,
+    )
+    .expect("scene");
     let page_path = tmp.0.join("example.html");
     page::write(&scene, &page_path).expect("write");
     let rust = decoded(&scene);
@@ -645,7 +652,7 @@ fn measure_page_sizes_and_frame_rates() {
         std::fs::write(&story, bench_storyboard(n)).expect("storyboard");
         let page_path = tmp.0.join(format!("bench-{n}.html"));
         let t0 = Instant::now();
-        let scene = scene_of(&story, 10.0).expect("scene");
+        let scene = scene_of(&story, 10.0, Workers::Here).expect("scene");
         let stats = page::write(&scene, &page_path).expect("page");
         let write_s = t0.elapsed().as_secs_f64();
         let duration = scene.times.last().copied().unwrap_or(0.0);

@@ -66,43 +66,7 @@ pub fn repo() -> PathBuf {
 /// A short test scenario: 4 drones on a path graph, `ticks` ticks, every tick logged,
 /// wind gusts on (so the keyed randomness is exercised), no obstacles.
 pub fn tiny_toml(ticks: u64) -> String {
-    format!(
-        r#"name = "tiny"
-[simulation]
-dt = 0.002
-duration_s = {duration}
-log_every = 1
-settle_s = 0.1
-
-[graph]
-edges = [{{ a = 0, b = 1 }}, {{ a = 1, b = 2 }}, {{ a = 2, b = 3 }}]
-pinning = [1.0, 0.0, 0.0, 1.0]
-
-[[drones]]
-offset = [0.0, -2.5, 0.0]
-[[drones]]
-offset = [0.0, 2.5, 0.0]
-[[drones]]
-offset = [2.5, 0.0, 0.0]
-[[drones]]
-offset = [-2.5, 0.0, 0.0]
-
-[airspace]
-min = [-30.0, -30.0, 0.0]
-max = [60.0, 30.0, 15.0]
-
-[leader]
-waypoints = [[2.0, 0.0, 5.0], [14.0, 0.0, 5.0], [26.0, 0.0, 5.0]]
-
-[disturbance]
-bias = [2.0, -1.5, 0.2]
-amplitude = [1.0, 1.0, 0.1]
-
-[wind]
-gust_sigma = [0.1, 0.1, 0.02]
-"#,
-        duration = ticks as f64 * 0.002
-    )
+    include_str!("../fixtures/tiny.toml").replace("DURATION_S", &(ticks as f64 * 0.002).to_string())
 }
 
 /// [`tiny_toml`] for a flight that a test interrupts in mid-flight: every 10th tick
@@ -245,9 +209,14 @@ pub fn prefix(run_id: &str) -> String {
 /// Every file or shared-memory object with the run's prefix in /dev/shm or anywhere
 /// under the iceoryx2 root (/tmp/iceoryx2).
 pub fn leftovers(run_id: &str) -> Vec<PathBuf> {
+    leftovers_at(run_id, Path::new("/tmp/iceoryx2"))
+}
+
+/// [`leftovers`] with the iceoryx2 root `root` (a host of a multi-host run has its own).
+pub fn leftovers_at(run_id: &str, root: &Path) -> Vec<PathBuf> {
     let p = prefix(run_id);
     let mut out = Vec::new();
-    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    let mut stack = vec![PathBuf::from("/dev/shm"), root.to_path_buf()];
     while let Some(d) = stack.pop() {
         let Ok(entries) = std::fs::read_dir(&d) else {
             continue;

@@ -1,0 +1,150 @@
+//! `swarmshow bench`: measure every layout, or the show tools.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+
+use swarmshow::launch::{bench_in_child, bench_layout, bench_table};
+use swarmshow::show::files as show_files;
+use swarmshow::transport::Layout;
+use swarmshow::workers::Workers;
+
+use super::shared::{load, write_json};
+
+/// Measure every layout: µs per tick, ticks per second, real-time factor,
+/// drone-steps per second and peak memory, for generated swarms of N drones.
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// Scenario whose world, gains and dt are used (its drones are replaced).
+    #[arg(long, default_value = "config/paper.toml")]
+    config: PathBuf,
+    /// Swarm sizes, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "4,16,64")]
+    drones: Vec<usize>,
+    /// Layouts, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_parser = super::shared::layout_parser(),
+        default_value = "sequential,threads,processes"
+    )]
+    layouts: Vec<Layout>,
+    /// Ticks flown per measurement.
+    #[arg(long, default_value_t = 3000)]
+    ticks: u64,
+    /// Also write one JSON object per measurement here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Scratch directory for the benchmark runs; default runs/bench.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Instead of flying, time the show tools (design, check, Skybrush write) on a
+    /// generated show of each size, e.g. `--shows 100,1000,10000`.
+    #[arg(long, value_delimiter = ',', value_name = "N,...")]
+    shows: Vec<usize>,
+    /// Internal: fly one in-process measurement and print it as JSON (the parent
+    /// benchmark reads this child's peak memory from wait4).
+    #[arg(long, hide = true)]
+    child: bool,
+    /// Also fly the processes layout spread over each of these numbers of "hosts"
+    /// on this machine (each its own iceoryx2 domain, Zenoh on loopback between
+    /// them), e.g. `--hosts 2`: the cost of crossing hosts, per tick. Needs a build
+    /// with `--features multi-host`.
+    #[arg(long, value_delimiter = ',')]
+    hosts: Vec<usize>,
+}
+
+/// Fly every size in every layout (the in-process layouts in a child, for its peak
+/// memory) and print the table; or, with `--shows`, time the show tools.
+pub fn bench(args: BenchArgs) -> Result<ExitCode> {
+    let BenchArgs {
+        config,
+        drones,
+        layouts,
+        ticks,
+        json,
+        out,
+        shows,
+        child,
+        hosts,
+    } = args;
+    if !shows.is_empty() {
+        return bench_shows(&shows, json);
+    }
+    let scenario = load(&config)?;
+    let out = out.unwrap_or_else(|| Path::new("runs").join("bench"));
+    if child {
+        let (Some(&n), Some(&layout)) = (drones.first(), layouts.first()) else {
+            anyhow::bail!("bench --child needs one --drones and one --layouts");
+        };
+        let m = bench_layout(&scenario, layout, n, ticks, &out, None, 1)?;
+        println!("{}", serde_json::to_string(&m)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    // Every size must fit before the first measurement starts.
+    for &n in &drones {
+        for &layout in &layouts {
+            swarmshow::capacity::check(n, layout)
+                .with_context(|| format!("bench {} with {n} drones", layout.name()))?;
+        }
+    }
+    let exe = std::env::current_exe().context("finding the swarmshow binary")?;
+    let mut rows = Vec::new();
+    for &n in &drones {
+        for &layout in &layouts {
+            eprintln!("bench: {} with {n} drones, {ticks} ticks", layout.name());
+            let dir = out.join(format!("{}-{n}", layout.name()));
+            let m = match layout {
+                Layout::Processes => bench_layout(&scenario, layout, n, ticks, &dir, None, 1),
+                _ => bench_in_child(&exe, &config, layout, n, ticks, &dir),
+            }
+            .with_context(|| format!("bench {} with {n} drones", layout.name()))?;
+            rows.push(m);
+            if layout != Layout::Processes {
+                continue;
+            }
+            for &h in hosts.iter().filter(|&&h| h > 1) {
+                eprintln!("bench: processes over {h} hosts with {n} drones, {ticks} ticks");
+                let dir = out.join(format!("processes-{h}h-{n}"));
+                let m = bench_layout(&scenario, layout, n, ticks, &dir, None, h)
+                    .with_context(|| format!("bench processes over {h} hosts, {n} drones"))?;
+                rows.push(m);
+            }
+        }
+    }
+    println!("{}", bench_table(&rows, scenario.simulation.dt));
+    if let Some(p) = json {
+        write_json(&p, &serde_json::to_string_pretty(&rows)?)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `bench --shows`: time design, check and Skybrush write on generated shows.
+fn bench_shows(sizes: &[usize], json: Option<PathBuf>) -> Result<ExitCode> {
+    let max = swarmshow::show::storyboard::MAX_SHOW_DRONES;
+    if let Some(&n) = sizes.iter().find(|&&n| n == 0 || n > max) {
+        return Err(show_files::ShowError::Invalid {
+            field: "--shows".into(),
+            message: format!("{n}; allowed 1 to {max} drones"),
+        }
+        .into());
+    }
+    let pool = swarmshow::run::worker_pool()?;
+    let bar = swarmshow::run::progress_bar(sizes.len() as u64, "shows");
+    let mut rows = Vec::new();
+    for &n in sizes {
+        bar.set_message(format!("N={n}"));
+        rows.push(
+            swarmshow::showbench::measure(n, Workers::Pool(&pool))
+                .with_context(|| format!("show bench, {n} drones"))?,
+        );
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    print!("{}", swarmshow::showbench::table(&rows));
+    if let Some(p) = json {
+        write_json(&p, &serde_json::to_string_pretty(&rows)?)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,543 @@
+//! The clock/plant: every body of the swarm, its physics and its simulated sensors
+//! (docs/design.md §2, §3).
+//!
+//! The plant is the only place where true states live. Each tick it hands every live
+//! drone a [`SensorFrame`] (own state, the drones and obstacle surfaces within R_d,
+//! the liveness of the drone's neighbours), takes one [`Command`] per live drone,
+//! applies them in drone-id order and integrates one period.
+
+use crate::Vec3;
+use crate::dynamics::disturbance::{AttitudeDisturbance, OrnsteinUhlenbeck};
+use crate::dynamics::quadrotor::{Actuation, BodyState, Quadrotor};
+use crate::faults::FaultSchedule;
+use crate::geometry::{Cylinder, v3};
+use crate::msg::{
+    Command, MAX_PERCEIVED_DRONES, MAX_PERCEIVED_OBSTACLES, PerceivedDrone, PerceivedObstacle,
+    SensorFrame,
+};
+use crate::node::params::{OnDroneLoss, SwarmParams};
+use crate::rng::{KeyedRng, Purpose};
+use crate::spatial::SpatialGrid;
+use rayon::prelude::*;
+
+/// All bodies of the swarm and the world they fly in.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    quad: Quadrotor,
+    dt: f64,
+    substeps: u32,
+    r_d: f64,
+    seed: u64,
+    obstacles: Vec<Cylinder>,
+    neighbours: Vec<Vec<usize>>,
+    bodies: Vec<BodyState>,
+    alive: Vec<bool>,
+    gusts: Vec<Vec3>,
+    wind_mean: Vec3,
+    gust_model: OrnsteinUhlenbeck,
+    disturbances: Vec<AttitudeDisturbance>,
+    faults: FaultSchedule,
+    on_loss: OnDroneLoss,
+    /// Bodies still in the world (false once a lost drone is `remove`d).
+    present: Vec<bool>,
+    /// The present bodies on a uniform grid of cell ≥ R_d, rebuilt whenever the bodies
+    /// change: perception costs O(neighbours) per drone instead of O(N).
+    perception: SpatialGrid,
+    /// Body positions as the perception grid was built from them.
+    positions: Vec<Vec3>,
+    tick: u64,
+}
+
+impl Plant {
+    /// The plant of a swarm, every drone at rest at its start position.
+    pub fn new(swarm: &SwarmParams) -> Self {
+        let n = swarm.n();
+        let params = swarm.drone.quadrotor();
+        let seed = swarm.seed;
+        let dist = &swarm.disturbance;
+        let disturbances = (0..n)
+            .map(|i| {
+                let mut phase = Vec3::zeros();
+                if dist.random_phase {
+                    let mut r = KeyedRng::new(seed, Purpose::DisturbancePhase, i as u32, 0);
+                    for k in 0..3 {
+                        phase[k] = std::f64::consts::TAU * r.uniform();
+                    }
+                }
+                AttitudeDisturbance {
+                    bias: v3(dist.bias),
+                    amplitude: v3(dist.amplitude),
+                    omega: std::f64::consts::TAU * dist.frequency_hz,
+                    phase,
+                }
+            })
+            .collect();
+        let graph = &swarm.graph;
+        let mut plant = Self {
+            quad: Quadrotor {
+                params,
+                model: swarm.control.strategy.model(),
+            },
+            dt: swarm.dt,
+            substeps: swarm.physics_substeps,
+            r_d: swarm.apf.r_d,
+            seed,
+            obstacles: swarm.obstacles.clone(),
+            neighbours: (0..n)
+                .map(|i| graph.neighbours(i).iter().map(|&(j, _)| j).collect())
+                .collect(),
+            bodies: (0..n)
+                .map(|i| BodyState::at_rest(swarm.starts[i]))
+                .collect(),
+            alive: vec![true; n],
+            gusts: vec![Vec3::zeros(); n],
+            wind_mean: v3(swarm.wind.mean),
+            gust_model: OrnsteinUhlenbeck {
+                sigma: v3(swarm.wind.gust_sigma),
+                tau: swarm.wind.gust_tau_s,
+            },
+            disturbances,
+            faults: FaultSchedule::new(&swarm.faults, seed),
+            on_loss: swarm.on_drone_loss,
+            present: vec![true; n],
+            perception: SpatialGrid::new(),
+            positions: Vec::new(),
+            tick: 0,
+        };
+        plant.rebuild_perception();
+        plant
+    }
+
+    fn rebuild_perception(&mut self) {
+        self.positions.clear();
+        self.positions.extend(self.bodies.iter().map(|b| b.p));
+        let present = &self.present;
+        self.perception
+            .rebuild(&self.positions, self.r_d, |j| present[j]);
+    }
+
+    /// The present bodies on a grid of radius R_d, as they are now (rebuilt whenever a
+    /// body moves or leaves the world).
+    pub fn perception_grid(&self) -> &SpatialGrid {
+        &self.perception
+    }
+
+    /// The tick whose frames are next to be sent.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Simulation time of the current tick, s.
+    pub fn time(&self) -> f64 {
+        self.tick as f64 * self.dt
+    }
+
+    /// Control period, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// True states, in drone-id order.
+    pub fn bodies(&self) -> &[BodyState] {
+        &self.bodies
+    }
+
+    /// Which drones still answer.
+    pub fn alive(&self) -> &[bool] {
+        &self.alive
+    }
+
+    /// The obstacles of the world.
+    pub fn obstacles(&self) -> &[Cylinder] {
+        &self.obstacles
+    }
+
+    /// Bodies still in the world: a lost drone under `on_drone_loss = "remove"` is not.
+    pub fn present(&self) -> &[bool] {
+        &self.present
+    }
+
+    /// Declare drone `i` lost: it gets no more frames, and its body follows
+    /// `on_drone_loss` (motors off and falls; hovers in place; leaves the world).
+    pub fn mark_lost(&mut self, i: usize) {
+        self.alive[i] = false;
+        match self.on_loss {
+            OnDroneLoss::Fall => {}
+            OnDroneLoss::Hover => {
+                let b = &mut self.bodies[i];
+                b.v = Vec3::zeros();
+                b.omega = Vec3::zeros();
+            }
+            OnDroneLoss::Remove => self.present[i] = false,
+        }
+        self.rebuild_perception();
+    }
+
+    /// The sensor frame of drone `i` at the current tick.
+    pub fn frame(&self, i: usize) -> SensorFrame {
+        self.frame_with(i, &mut FrameScratch::default())
+    }
+
+    /// How many other bodies are within R_d of drone `i` (what a truncated frame could
+    /// not carry all of).
+    pub fn bodies_within_rd(&self, i: usize) -> usize {
+        let mut count = 0;
+        self.perception.for_each_near(&self.bodies[i].p, |j, _| {
+            count += usize::from(j as usize != i)
+        });
+        count
+    }
+
+    /// How many obstacle surfaces are within R_d of drone `i` (what a frame cut short
+    /// at [`MAX_PERCEIVED_OBSTACLES`] left out, with the ones it carries).
+    pub fn obstacles_within_rd(&self, i: usize) -> usize {
+        let me = self.bodies[i].p;
+        self.obstacles
+            .iter()
+            .filter(|o| self.surface_within_rd(o, me).is_some())
+            .count()
+    }
+
+    /// Obstacle `o`'s surface as perceived from `me` when it is within R_d: the
+    /// distance to it, its nearest point and its outward normal.
+    fn surface_within_rd(&self, o: &Cylinder, me: Vec3) -> Option<(f64, Vec3, Vec3)> {
+        if o.surely_farther_than(me, self.r_d) {
+            return None;
+        }
+        let (point, normal) = o.nearest_surface(me);
+        let d = (me - point).dot(&normal);
+        (d <= self.r_d).then_some((d, point, normal))
+    }
+
+    /// [`Plant::frame`] with reusable buffers (no allocation once warm).
+    fn frame_with(&self, i: usize, scratch: &mut FrameScratch) -> SensorFrame {
+        let mut f = SensorFrame::empty(self.tick, i as u32);
+        self.fill_frame(i, scratch, &mut f);
+        f
+    }
+
+    /// Write drone `i`'s frame of the current tick into `f`, whatever `f` held before:
+    /// every field is set, and the perception slots beyond the counts are zero, so the
+    /// result equals [`Plant::frame`] — but only the slots in use are written (a frame
+    /// is 1.9 kB; a tick of 10,000 frames built from scratch moves 19 MB).
+    fn fill_frame(&self, i: usize, scratch: &mut FrameScratch, f: &mut SensorFrame) {
+        let (old_drones, old_obstacles) = (
+            (f.n_drones as usize).min(MAX_PERCEIVED_DRONES),
+            (f.n_obstacles as usize).min(MAX_PERCEIVED_OBSTACLES),
+        );
+        f.tick = self.tick;
+        f.drone = i as u32;
+        f.flags = 0;
+        f.neighbour_alive = 0;
+        f.takeover = 0;
+        let me = self.bodies[i].p;
+        f.state = self.bodies[i].to_array();
+        if let Some(sigma) = self.faults.sensor_noise(i, self.tick) {
+            let mut r = KeyedRng::new(self.seed, Purpose::SensorNoise, i as u32, self.tick);
+            for (k, x) in f.state.iter_mut().enumerate() {
+                *x += sigma[k / 3] * r.normal();
+            }
+        }
+        for (n, &j) in self.neighbours[i].iter().enumerate() {
+            if self.alive[j] {
+                f.neighbour_alive |= 1 << n;
+            }
+        }
+
+        // Every other body within R_d is perceived, live or not: a fallen drone is
+        // still a thing to avoid. Nearest first, ties by id.
+        // The grid holds exactly the present bodies and yields every one within R_d
+        // with the same distance bits as |p_j − p_i| (`spatial::distance`).
+        let near = &mut scratch.near;
+        near.clear();
+        let push = |j: u32, d: f64| {
+            if j as usize != i {
+                near.push((d, j as usize));
+            }
+        };
+        if self.present[i] && self.positions.get(i) == Some(&me) {
+            // In the grid: its neighbour cells are known, no search.
+            self.perception
+                .for_each_near_point(&self.positions, i, push);
+        } else {
+            self.perception.for_each_near(&me, push);
+        }
+        near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if near.len() > MAX_PERCEIVED_DRONES {
+            f.flags |= SensorFrame::FLAG_PERCEPTION_TRUNCATED;
+            near.truncate(MAX_PERCEIVED_DRONES);
+        }
+        for (slot, &(_, j)) in f.drones.iter_mut().zip(near.iter()) {
+            *slot = PerceivedDrone {
+                id: j as u32,
+                _pad: 0,
+                position: self.bodies[j].p.into(),
+            };
+        }
+        f.n_drones = near.len() as u32;
+        for slot in f.drones.iter_mut().take(old_drones).skip(near.len()) {
+            *slot = PerceivedDrone::default();
+        }
+
+        let surfaces = &mut scratch.surfaces;
+        surfaces.clear();
+        surfaces.extend(self.obstacles.iter().enumerate().filter_map(|(k, o)| {
+            let (d, point, normal) = self.surface_within_rd(o, me)?;
+            Some((d, k, point, normal))
+        }));
+        surfaces.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if surfaces.len() > MAX_PERCEIVED_OBSTACLES {
+            f.flags |= SensorFrame::FLAG_OBSTACLES_TRUNCATED;
+            surfaces.truncate(MAX_PERCEIVED_OBSTACLES);
+        }
+        for (slot, s) in f.obstacles.iter_mut().zip(surfaces.iter()) {
+            *slot = PerceivedObstacle {
+                point: s.2.into(),
+                normal: s.3.into(),
+            };
+        }
+        f.n_obstacles = surfaces.len() as u32;
+        for slot in f
+            .obstacles
+            .iter_mut()
+            .take(old_obstacles)
+            .skip(surfaces.len())
+        {
+            *slot = PerceivedObstacle::default();
+        }
+    }
+
+    /// The frames of the current tick for every live drone, in drone-id order, into
+    /// `out`; built on `pool`'s workers when given (each frame depends on the plant
+    /// only, so the result is the same). `out`'s frames are rewritten in place
+    /// (see `fill_frame`): a warm buffer costs no allocation and no full-frame copy.
+    pub fn frames_into(&self, out: &mut Vec<SensorFrame>, pool: Option<&rayon::ThreadPool>) {
+        let live = self.alive.iter().filter(|a| **a).count();
+        out.resize(live, SensorFrame::empty(self.tick, 0));
+        let ids = (0..self.bodies.len()).filter(|&i| self.alive[i]);
+        match pool {
+            None => {
+                let mut scratch = FrameScratch::default();
+                for (f, i) in out.iter_mut().zip(ids) {
+                    self.fill_frame(i, &mut scratch, f);
+                }
+            }
+            Some(pool) => pool.install(|| {
+                let ids: Vec<usize> = ids.collect();
+                out.par_iter_mut()
+                    .zip(ids.par_iter())
+                    .with_min_len(MIN_BODIES_PER_TASK)
+                    .for_each_init(FrameScratch::default, |scratch, (f, &i)| {
+                        self.fill_frame(i, scratch, f)
+                    });
+            }),
+        }
+    }
+
+    /// Apply one command per drone (`commands[i]` for drone i; ignored for lost
+    /// drones, whose motors are off), integrate one period and advance the tick.
+    pub fn step(&mut self, commands: &[Command]) {
+        self.step_on(commands, None);
+    }
+
+    /// [`Plant::step`] with the bodies integrated on `pool`'s workers when given: every
+    /// body's period depends only on its own state, command and keyed random draws, so
+    /// the bits are those of the sequential loop.
+    pub fn step_on(&mut self, commands: &[Command], pool: Option<&rayon::ThreadPool>) {
+        let period = BodyPeriod {
+            quad: &self.quad,
+            alive: &self.alive,
+            on_loss: self.on_loss,
+            wind_mean: self.wind_mean,
+            gust_model: &self.gust_model,
+            disturbances: &self.disturbances,
+            faults: &self.faults,
+            seed: self.seed,
+            tick: self.tick,
+            t: self.time(),
+            dt: self.dt,
+            substeps: self.substeps,
+            commands,
+        };
+        match pool {
+            None => self
+                .bodies
+                .iter_mut()
+                .zip(self.gusts.iter_mut())
+                .enumerate()
+                .for_each(|(i, (b, g))| period.integrate(i, b, g)),
+            Some(pool) => pool.install(|| {
+                self.bodies
+                    .par_iter_mut()
+                    .zip(self.gusts.par_iter_mut())
+                    .enumerate()
+                    .with_min_len(MIN_BODIES_PER_TASK)
+                    .for_each(|(i, (b, g))| period.integrate(i, b, g));
+            }),
+        }
+        self.tick += 1;
+        self.rebuild_perception();
+    }
+
+    /// The attitude disturbance D_i(t) acting on drone `i` at time `t`, rad/s².
+    pub fn disturbance(&self, i: usize, t: f64) -> Vec3 {
+        self.disturbances[i].at(t)
+    }
+}
+
+/// Buffers of one frame build, reused across frames.
+#[derive(Debug, Default)]
+struct FrameScratch {
+    /// (distance, id) of the bodies within R_d.
+    near: Vec<(f64, usize)>,
+    /// (signed clearance, index, surface point, normal) of the obstacles within R_d.
+    surfaces: Vec<(f64, usize, Vec3, Vec3)>,
+}
+
+/// Bodies handed to one worker task at least (see [`Plant::step_on`]).
+const MIN_BODIES_PER_TASK: usize = 16;
+
+/// What one body's period needs from the plant, shared read-only by the workers.
+struct BodyPeriod<'a> {
+    quad: &'a Quadrotor,
+    alive: &'a [bool],
+    on_loss: OnDroneLoss,
+    wind_mean: Vec3,
+    gust_model: &'a OrnsteinUhlenbeck,
+    disturbances: &'a [AttitudeDisturbance],
+    faults: &'a FaultSchedule,
+    seed: u64,
+    tick: u64,
+    t: f64,
+    dt: f64,
+    substeps: u32,
+    commands: &'a [Command],
+}
+
+impl BodyPeriod<'_> {
+    /// Integrate body `i` over one period and step its gust state.
+    fn integrate(&self, i: usize, body: &mut BodyState, gust: &mut Vec3) {
+        let Some(c) = self.commands.get(i) else {
+            return;
+        };
+        if !self.alive[i] && self.on_loss != OnDroneLoss::Fall {
+            return; // hovering in place, or removed from the world
+        }
+        let act = if self.alive[i] {
+            Actuation {
+                thrust: c.thrust,
+                moments: v3(c.moments),
+                accel: v3(c.accel),
+            }
+        } else {
+            Actuation {
+                thrust: 0.0,
+                moments: Vec3::zeros(),
+                accel: Vec3::zeros(),
+            }
+        };
+        let wind = self.wind_mean + *gust + v3(self.faults.gust(i, self.tick));
+        self.quad.step(
+            body,
+            &act,
+            wind,
+            &self.disturbances[i],
+            self.t,
+            self.dt,
+            self.substeps,
+        );
+        let mut r = KeyedRng::new(self.seed, Purpose::WindGust, i as u32, self.tick);
+        let normals = [r.normal(), r.normal(), r.normal()];
+        self.gust_model.step(gust, normals, self.dt);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The all-pairs perception the grid replaced: every other present body within
+    /// R_d, nearest first, ties by id.
+    fn brute(plant: &Plant, i: usize) -> Vec<(f64, usize)> {
+        let me = plant.bodies[i].p;
+        let mut near: Vec<(f64, usize)> = (0..plant.bodies.len())
+            .filter(|&j| j != i && plant.present[j])
+            .map(|j| ((plant.bodies[j].p - me).norm(), j))
+            .filter(|&(d, _)| d <= plant.r_d)
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        near
+    }
+
+    fn plant(n: usize) -> Plant {
+        Plant::new(&crate::node::params::tests::swarm(n))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Property: grid perception gives exactly the all-pairs result (same drones,
+        /// same order, same truncation flag), for random swarms with drones on cell
+        /// borders and exactly R_d apart, and with removed bodies.
+        #[test]
+        fn grid_perception_equals_all_pairs(
+            coords in proptest::collection::vec((-4i32..4, -4i32..4, 0i32..4, 0u8..4), 2..40),
+            removed in proptest::collection::vec(any::<bool>(), 40),
+        ) {
+            let mut p = plant(coords.len());
+            let r = p.r_d;
+            for (i, &(x, y, z, frac)) in coords.iter().enumerate() {
+                // Multiples of R_d/2 (on cell borders, pairs at exactly R_d) plus a
+                // quarter-step jitter for some.
+                let q = f64::from(frac) * 0.25 * r * 0.5;
+                p.bodies[i].p = Vec3::new(
+                    f64::from(x) * r * 0.5 + q,
+                    f64::from(y) * r * 0.5,
+                    f64::from(z) * r * 0.5 + 10.0,
+                );
+            }
+            for (i, &gone) in removed.iter().take(coords.len()).enumerate() {
+                if gone && i % 3 == 0 {
+                    p.present[i] = false;
+                }
+            }
+            // A frame buffer dirty from another arrangement (every drone at one
+            // point: all frames full) is rewritten to exactly the fresh frames.
+            let mut reused = Vec::new();
+            let saved: Vec<Vec3> = p.bodies.iter().map(|b| b.p).collect();
+            for b in p.bodies.iter_mut() {
+                b.p = Vec3::new(0.0, 0.0, 10.0);
+            }
+            p.rebuild_perception();
+            p.frames_into(&mut reused, None);
+            for (b, q) in p.bodies.iter_mut().zip(&saved) {
+                b.p = *q;
+            }
+            p.rebuild_perception();
+            p.frames_into(&mut reused, None);
+            let fresh: Vec<SensorFrame> =
+                (0..coords.len()).filter(|&i| p.alive[i]).map(|i| p.frame(i)).collect();
+            prop_assert_eq!(reused.len(), fresh.len());
+            for (a, b) in reused.iter().zip(&fresh) {
+                prop_assert_eq!(
+                    (a.tick, a.drone, a.flags, a.neighbour_alive, a.n_drones, a.n_obstacles),
+                    (b.tick, b.drone, b.flags, b.neighbour_alive, b.n_drones, b.n_obstacles)
+                );
+                prop_assert_eq!(a.state, b.state);
+                prop_assert_eq!(&a.drones[..], &b.drones[..]);
+                prop_assert_eq!(&a.obstacles[..], &b.obstacles[..]);
+            }
+            for i in 0..coords.len() {
+                let want = brute(&p, i);
+                let f = p.frame(i);
+                let got: Vec<usize> =
+                    f.perceived_drones().iter().map(|d| d.id as usize).collect();
+                let want_ids: Vec<usize> =
+                    want.iter().take(MAX_PERCEIVED_DRONES).map(|w| w.1).collect();
+                prop_assert_eq!(got, want_ids, "drone {}", i);
+                let truncated = f.flags & SensorFrame::FLAG_PERCEPTION_TRUNCATED != 0;
+                prop_assert_eq!(truncated, want.len() > MAX_PERCEIVED_DRONES);
+            }
+        }
+    }
+}

@@ -1,0 +1,670 @@
+//! Scenario types (TOML via serde), defaults from the paper's Tables 1 and 2, and
+//! validation of everything before anything runs.
+//!
+//! A scenario file is refused as a whole at load time when any value is out of range:
+//! every error names the file, the field and the allowed range, so the hot loop can
+//! trust its inputs. Unknown fields are errors (`deny_unknown_fields`), so a typo never
+//! silently falls back to a default.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use swarmshow_core::Vec3;
+use swarmshow_core::formation::Graph;
+pub use swarmshow_core::formation::{DroneSpec, Edge, GraphConfig};
+pub use swarmshow_core::geometry::{Airspace, Cylinder, v3};
+use swarmshow_core::msg::{MAX_DELAY_TICKS, MAX_DRONES, MAX_NEIGHBOURS};
+pub use swarmshow_core::node::board::StalePolicy;
+use swarmshow_core::planning::{LeaderConfig, PlannerConfig};
+pub use swarmshow_core::validation::{Check, Invalid, int_range, range};
+
+pub use swarmshow_core::node::params::{
+    ApfConfig, ControlConfig, DisturbanceConfig, DroneConfig, OnDroneLoss, SwarmParams, WindConfig,
+};
+pub use swarmshow_core::validation::ConfigError;
+
+/// A whole scenario: the swarm, its controllers, the world and the show path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, used for the run directory.
+    pub name: String,
+    /// Free text describing the scenario.
+    #[serde(default)]
+    pub description: String,
+    /// Time stepping, seed and logging.
+    #[serde(default)]
+    pub simulation: SimulationConfig,
+    /// The quadrotor model (the paper's Table 1).
+    #[serde(default)]
+    pub drone: DroneConfig,
+    /// Controller gains and strategy (the paper's Table 2).
+    #[serde(default)]
+    pub control: ControlConfig,
+    /// The repulsive potential field.
+    #[serde(default)]
+    pub apf: ApfConfig,
+    /// The communication graph: undirected edges with weights a_ij, pinning gains b_i.
+    pub graph: GraphConfig,
+    /// The followers, in drone-id order: formation offsets and start positions.
+    pub drones: Vec<DroneSpec>,
+    /// Vertical cylindrical obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<Cylinder>,
+    /// The airspace box.
+    pub airspace: Airspace,
+    /// The virtual leader's path: explicit waypoints, degree, speed limits.
+    #[serde(default)]
+    pub leader: LeaderConfig,
+    /// When present, the leader's path is planned on a grid instead of `leader.waypoints`.
+    #[serde(default)]
+    pub planner: Option<PlannerConfig>,
+    /// Attitude disturbance D(t): constant bias plus sinusoid, per axis.
+    #[serde(default)]
+    pub disturbance: DisturbanceConfig,
+    /// Wind: mean plus Ornstein–Uhlenbeck gusts, a translational acceleration.
+    #[serde(default)]
+    pub wind: WindConfig,
+    /// Scheduled faults: lost and delayed links, crashed and frozen drones, noise, gusts.
+    #[serde(default)]
+    pub faults: Vec<swarmshow_core::faults::Fault>,
+    /// A light show to fly: its drones, starts, graph and airspace come from it
+    /// (`crate::show::fly`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub show: Option<ShowConfig>,
+    /// The show's designed trajectories, once loaded (never in the file: a run
+    /// directory carries them as `show.bin`).
+    #[serde(skip)]
+    pub show_flight: Option<std::sync::Arc<swarmshow_core::show::flight::ShowFlight>>,
+}
+
+/// The show a scenario flies (`[show]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShowConfig {
+    /// A storyboard (.toml) or a Skybrush zipped CSV (.zip), relative to the scenario
+    /// file.
+    pub file: String,
+    /// Each drone's communication neighbours: its k nearest in the first formation (4).
+    #[serde(default = "default_k_nearest")]
+    pub k_nearest: usize,
+    /// Pinning gain b_i of every drone (1.0: every drone carries its own trajectory).
+    #[serde(default = "default_show_pinning")]
+    pub pinning: f64,
+    /// Flight time after the designed show ends, s (3.0).
+    #[serde(default = "default_hold_after")]
+    pub hold_after_s: f64,
+    /// Spare drones: they take off with the show, hold dark beside the home grid, and
+    /// the nearest one takes the slot of a drone that is lost (0).
+    #[serde(default)]
+    pub spares: usize,
+}
+
+fn default_k_nearest() -> usize {
+    4
+}
+fn default_show_pinning() -> f64 {
+    1.0
+}
+fn default_hold_after() -> f64 {
+    3.0
+}
+
+/// Time stepping, seed and logging.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimulationConfig {
+    /// Control period dt, s (0.002).
+    pub dt: f64,
+    /// RK4 substeps of the plant per control period (4).
+    pub physics_substeps: u32,
+    /// Flight duration, s; when absent, the leader path's duration plus `hold_s`.
+    pub duration_s: Option<f64>,
+    /// Hover time after the leader path ends, s, when `duration_s` is absent (5.0).
+    pub hold_s: f64,
+    /// Seed of every random draw (wind gusts, disturbance phases, exploration) (1).
+    pub seed: u64,
+    /// Record every n-th tick in the log; the hash covers every tick (10).
+    pub log_every: u64,
+    /// Largest log a run may write, MB (4096): a run whose log would exceed it (or the
+    /// free space of its disk) is refused before it starts, with the `log_every` that
+    /// would fit. One recorded frame is ≈ 450 bytes per drone.
+    pub log_budget_mb: u64,
+    /// Ticks between a share's publication and its use by neighbours (1).
+    pub comm_delay_ticks: u32,
+    /// Transient excluded from the settled formation-error metrics, s (5.0).
+    pub settle_s: f64,
+    /// What the body of a lost drone does (`fall`).
+    pub on_drone_loss: OnDroneLoss,
+    /// How long the plant waits for a drone's command before declaring it lost, ms
+    /// (2000). Only the threads and processes layouts wait; a crashed process is
+    /// noticed sooner, when its iceoryx2 node is dead.
+    pub answer_timeout_ms: u64,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        Self {
+            dt: 0.002,
+            physics_substeps: 4,
+            duration_s: None,
+            hold_s: 5.0,
+            seed: 1,
+            log_every: 10,
+            log_budget_mb: 4096,
+            comm_delay_ticks: 1,
+            settle_s: 5.0,
+            on_drone_loss: OnDroneLoss::Fall,
+            answer_timeout_ms: 2000,
+        }
+    }
+}
+
+/// Longest flight, in ticks: 10⁸ (55 simulated hours at the default dt of 2 ms). The
+/// tick counter, the log and the fault windows are sized by it; a scenario or a plan
+/// asking for more is refused before anything is allocated.
+pub const MAX_TICKS: u64 = 100_000_000;
+
+/// A [`Scenario`] that has passed [`Scenario::validate`]: the only kind of scenario the
+/// plant, the drone nodes and a run accept.
+///
+/// It is made only by validation ([`Scenario::validated`], [`Scenario::load`],
+/// [`Scenario::from_toml`], [`Scenario::with_generated_swarm`]) and gives read access
+/// only (through `Deref`), so a scenario changed after loading cannot reach a flight
+/// unchecked: changing one means [`ValidScenario::into_inner`], the change, and
+/// validation again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidScenario(Scenario);
+
+impl std::ops::Deref for ValidScenario {
+    type Target = Scenario;
+    fn deref(&self) -> &Scenario {
+        &self.0
+    }
+}
+
+impl ValidScenario {
+    /// The scenario, to change it (and validate it again).
+    pub fn into_inner(self) -> Scenario {
+        self.0
+    }
+
+    /// What the plant and the drone nodes are built from: the parameter sections, the
+    /// drones' starts and offsets, and the graph (O(N + E): build it once per swarm).
+    pub fn params(&self) -> SwarmParams {
+        let s = &self.0;
+        SwarmParams {
+            dt: s.simulation.dt,
+            physics_substeps: s.simulation.physics_substeps,
+            seed: s.simulation.seed,
+            comm_delay_ticks: s.simulation.comm_delay_ticks,
+            on_drone_loss: s.simulation.on_drone_loss,
+            drone: s.drone.clone(),
+            control: s.control.clone(),
+            apf: s.apf.clone(),
+            disturbance: s.disturbance.clone(),
+            wind: s.wind.clone(),
+            obstacles: s.obstacles.clone(),
+            faults: s.faults.clone(),
+            yaw_deg: s.leader.yaw_deg,
+            starts: (0..s.n()).map(|i| s.start_position(i)).collect(),
+            offsets: s.drones.iter().map(|d| v3(d.offset)).collect(),
+            graph: s.graph(),
+        }
+    }
+
+    /// This scenario changed by `edit`, validated again.
+    pub fn edited(self, edit: impl FnOnce(&mut Scenario)) -> Result<ValidScenario, Invalid> {
+        let mut s = self.0;
+        edit(&mut s);
+        s.validated()
+    }
+}
+
+impl Scenario {
+    /// Validate this scenario ([`Scenario::validate`]) and seal it.
+    pub fn validated(self) -> Result<ValidScenario, Invalid> {
+        self.validate()?;
+        Ok(ValidScenario(self))
+    }
+
+    /// Read, parse and validate a scenario file.
+    pub fn load(path: &Path) -> Result<ValidScenario, ConfigError> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|reason| ConfigError::Io {
+            path: shown.clone(),
+            reason,
+        })?;
+        Self::from_toml(&text, &shown)
+    }
+
+    /// Parse and validate a scenario from TOML text; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<ValidScenario, ConfigError> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        scenario.validated().map_err(|e| ConfigError::Invalid {
+            path: origin.to_string(),
+            field: e.field,
+            message: e.message,
+        })
+    }
+
+    /// The scenario as TOML, as stored in a run directory.
+    pub fn to_toml(&self) -> String {
+        // Serialising plain data with finite floats cannot fail.
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// The same scenario with `n` generated drones
+    /// ([`swarmshow_core::formation::grid_formation`]) in place of its own drones and graph.
+    /// The result is validated like a loaded file; a size beyond [`MAX_DRONES`] is
+    /// refused before anything is generated.
+    pub fn with_generated_swarm(&self, n: usize) -> Result<ValidScenario, Invalid> {
+        if n == 0 || n > MAX_DRONES {
+            return Err(Invalid::new(
+                "drones",
+                format!("{n} drones given; allowed 1..={MAX_DRONES}"),
+            ));
+        }
+        let mut s = self.clone();
+        let (drones, graph) = swarmshow_core::formation::grid_formation(
+            n,
+            swarmshow_core::formation::GENERATED_SPACING_M,
+        );
+        s.drones = drones;
+        s.graph = graph;
+        s.show_flight = None;
+        s.validated()
+    }
+
+    /// Number of drones N.
+    pub fn n(&self) -> usize {
+        self.drones.len()
+    }
+
+    /// The communication graph with adjacency lists sorted by neighbour id.
+    pub fn graph(&self) -> Graph {
+        Graph::new(self.n(), &self.graph.edges, &self.graph.pinning)
+    }
+
+    /// The leader's start point P_0(0), known without planning.
+    pub fn leader_start(&self) -> Vec3 {
+        match &self.planner {
+            Some(p) => v3(p.start),
+            None => self
+                .leader
+                .waypoints
+                .first()
+                .map(|w| v3(*w))
+                .unwrap_or_default(),
+        }
+    }
+
+    /// Start position of drone `i`: its own, or its slot at t = 0.
+    pub fn start_position(&self, i: usize) -> Vec3 {
+        let d = &self.drones[i];
+        match d.start {
+            Some(s) => v3(s),
+            None => self.leader_start() - v3(d.offset),
+        }
+    }
+
+    /// Flight duration for a leader path of `path_duration` seconds.
+    pub fn duration(&self, path_duration: f64) -> f64 {
+        self.simulation
+            .duration_s
+            .unwrap_or(path_duration + self.simulation.hold_s)
+    }
+
+    /// Check every value; the first failure names its field and the allowed range.
+    pub fn validate(&self) -> Check {
+        if self.name.trim().is_empty() {
+            return Err(Invalid::new("name", "must not be empty"));
+        }
+        self.validate_simulation()?;
+        self.validate_drone()?;
+        self.validate_control()?;
+        self.validate_apf()?;
+        self.validate_world()?;
+        self.validate_swarm()?;
+        self.validate_disturbances()?;
+        if let Some(f) = &self.show_flight
+            && f.len() != self.n()
+        {
+            return Err(Invalid::new(
+                "show",
+                format!(
+                    "the show's designed trajectories are for {} drones, the scenario has {}",
+                    f.len(),
+                    self.n()
+                ),
+            ));
+        }
+        let ticks = self
+            .simulation
+            .duration_s
+            .map(|d| (d / self.simulation.dt).ceil() as u64);
+        swarmshow_core::faults::validate(
+            &self.faults,
+            &self.graph(),
+            ticks,
+            self.simulation.comm_delay_ticks,
+        )?;
+        let plan_field = |e: swarmshow_core::planning::PlanError| match e {
+            swarmshow_core::planning::PlanError::Invalid { field, message } => {
+                Invalid::new(field, message)
+            }
+            other => Invalid::new("planner", other.to_string()),
+        };
+        swarmshow_core::planning::validate_leader(&self.leader, self.planner.is_some())
+            .map_err(plan_field)?;
+        if let Some(p) = &self.planner {
+            swarmshow_core::planning::validate_planner(p, &self.obstacles, &self.airspace)
+                .map_err(plan_field)?;
+        }
+        Ok(())
+    }
+
+    fn validate_simulation(&self) -> Check {
+        let s = &self.simulation;
+        range("simulation.dt", s.dt, 1e-5, 0.05)?;
+        int_range(
+            "simulation.physics_substeps",
+            s.physics_substeps as u64,
+            1,
+            100,
+        )?;
+        if let Some(d) = s.duration_s {
+            range("simulation.duration_s", d, s.dt, 86_400.0)?;
+            let ticks = (d / s.dt).ceil();
+            if ticks > MAX_TICKS as f64 {
+                return Err(Invalid::new(
+                    "simulation.duration_s",
+                    format!(
+                        "{d} s at dt = {} s is {ticks:.0} ticks; allowed at most {MAX_TICKS} \
+                         ticks (duration_s ≤ {} s at this dt)",
+                        s.dt,
+                        MAX_TICKS as f64 * s.dt
+                    ),
+                ));
+            }
+        }
+        range("simulation.hold_s", s.hold_s, 0.0, 3_600.0)?;
+        int_range("simulation.log_every", s.log_every, 1, 1_000_000)?;
+        int_range("simulation.log_budget_mb", s.log_budget_mb, 1, 100_000_000)?;
+        int_range(
+            "simulation.comm_delay_ticks",
+            s.comm_delay_ticks as u64,
+            1,
+            MAX_DELAY_TICKS as u64 / 2,
+        )?;
+        range("simulation.settle_s", s.settle_s, 0.0, 86_400.0)?;
+        int_range(
+            "simulation.answer_timeout_ms",
+            s.answer_timeout_ms,
+            10,
+            600_000,
+        )
+    }
+
+    fn validate_drone(&self) -> Check {
+        let d = &self.drone;
+        range("drone.mass", d.mass, 1e-3, 1e3)?;
+        for (k, j) in d.inertia.iter().enumerate() {
+            range(&format!("drone.inertia[{k}]"), *j, 1e-7, 1e3)?;
+        }
+        range("drone.gravity", d.gravity, 0.0, 100.0)?;
+        let hover = d.mass * d.gravity;
+        if !d.thrust_max.is_finite() || d.thrust_max <= hover {
+            return Err(Invalid::new(
+                "drone.thrust_max",
+                format!(
+                    "{} N cannot hold the drone up: must exceed m·g = {hover:.3} N",
+                    d.thrust_max
+                ),
+            ));
+        }
+        for (k, m) in d.moment_max.iter().enumerate() {
+            range(&format!("drone.moment_max[{k}]"), *m, 1e-6, 1e3)?;
+        }
+        range("drone.tilt_max_deg", d.tilt_max_deg, 1.0, 80.0)
+    }
+
+    fn validate_control(&self) -> Check {
+        let c = &self.control;
+        if let Some(w) = c.translational_observer_rad_s {
+            range("control.translational_observer_rad_s", w, 0.01, 50.0)?;
+        }
+        let dt = self.simulation.dt;
+        for (name, g) in [
+            ("control.k1_p", c.k1_p),
+            ("control.k2_p", c.k2_p),
+            ("control.k1_att", c.k1_att),
+            ("control.k2_att", c.k2_att),
+            ("control.eso_beta1", c.eso_beta1),
+            ("control.eso_beta2", c.eso_beta2),
+            ("control.eso_beta3", c.eso_beta3),
+        ] {
+            for (k, v) in g.iter().enumerate() {
+                range(&format!("{name}[{k}]"), *v, 1e-9, 1e7)?;
+            }
+        }
+        range("control.filter_wn", c.filter_wn, 1e-3, 1e4)?;
+        range("control.filter_zeta", c.filter_zeta, 0.1, 10.0)?;
+        int_range(
+            "control.max_age_ticks",
+            c.max_age_ticks as u64,
+            0,
+            1_000_000,
+        )?;
+        // A discrete loop at period dt is only trustworthy when its fastest mode is
+        // well below the sampling rate: |λ|·dt ≤ 0.5 (forward-Euler/RK4 with
+        // zero-order hold both stay stable and accurate there).
+        const MAX_LAMBDA_DT: f64 = 0.5;
+        for k in 0..3 {
+            let attitude = c.k1_att[k] + c.k2_att[k];
+            if attitude * dt > MAX_LAMBDA_DT {
+                return Err(Invalid::new(
+                    "simulation.dt",
+                    format!(
+                        "{dt} s is too long for the attitude loop: dt·(K1^Θ+K2^Θ) = {:.3} \
+                         (axis {k}) must be ≤ {MAX_LAMBDA_DT}; use dt ≤ {:.2e} s",
+                        attitude * dt,
+                        MAX_LAMBDA_DT / attitude
+                    ),
+                ));
+            }
+            // Fujiwara's bound on the roots of s³ + β1 s² + β2 s + β3.
+            let eso = 2.0
+                * c.eso_beta1[k]
+                    .max(c.eso_beta2[k].sqrt())
+                    .max((c.eso_beta3[k] / 2.0).cbrt());
+            if eso * dt > MAX_LAMBDA_DT {
+                return Err(Invalid::new(
+                    "simulation.dt",
+                    format!(
+                        "{dt} s is too long for the observer: its poles reach {eso:.1} rad/s \
+                         (axis {k}), dt·|λ| must be ≤ {MAX_LAMBDA_DT}; use dt ≤ {:.2e} s",
+                        MAX_LAMBDA_DT / eso
+                    ),
+                ));
+            }
+        }
+        let filter = 2.0 * c.filter_zeta * c.filter_wn;
+        if filter * dt > MAX_LAMBDA_DT {
+            return Err(Invalid::new(
+                "simulation.dt",
+                format!(
+                    "{dt} s is too long for the command filter: dt·2ζω_n = {:.3} must be ≤ \
+                     {MAX_LAMBDA_DT}",
+                    filter * dt
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_apf(&self) -> Check {
+        let a = &self.apf;
+        range("apf.eta", a.eta, 0.0, 1e6)?;
+        range("apf.r_s", a.r_s, 1e-3, 100.0)?;
+        if !a.r_d.is_finite() || a.r_d <= a.r_s {
+            return Err(Invalid::new(
+                "apf.r_d",
+                format!("{} m must exceed apf.r_s = {} m", a.r_d, a.r_s),
+            ));
+        }
+        range("apf.r_d", a.r_d, a.r_s, 1000.0)?;
+        range("apf.epsilon", a.epsilon, 1e-9, (a.r_d - a.r_s) / 2.0)?;
+        range("apf.force_max", a.force_max, 1e-6, 1e6)
+    }
+
+    fn validate_world(&self) -> Check {
+        let box_ = &self.airspace;
+        for k in 0..3 {
+            range(&format!("airspace.min[{k}]"), box_.min[k], -1e6, 1e6)?;
+            if !box_.max[k].is_finite() || box_.max[k] <= box_.min[k] {
+                return Err(Invalid::new(
+                    format!("airspace.max[{k}]"),
+                    format!(
+                        "{} must exceed airspace.min[{k}] = {}",
+                        box_.max[k], box_.min[k]
+                    ),
+                ));
+            }
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            let f = |s: &str| format!("obstacles[{i}].{s}");
+            range(&f("center[0]"), o.center[0], -1e6, 1e6)?;
+            range(&f("center[1]"), o.center[1], -1e6, 1e6)?;
+            range(&f("radius"), o.radius, 1e-3, 1e4)?;
+            range(&f("z_min"), o.z_min, -1e6, 1e6)?;
+            if !o.z_max.is_finite() || o.z_max <= o.z_min {
+                return Err(Invalid::new(
+                    f("z_max"),
+                    format!("{} must exceed z_min = {}", o.z_max, o.z_min),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_swarm(&self) -> Check {
+        let n = self.n();
+        if n == 0 || n > MAX_DRONES {
+            return Err(Invalid::new(
+                "drones",
+                format!("{n} drones given; allowed 1..={MAX_DRONES}"),
+            ));
+        }
+        for (i, d) in self.drones.iter().enumerate() {
+            for k in 0..3 {
+                range(&format!("drones[{i}].offset[{k}]"), d.offset[k], -1e5, 1e5)?;
+                if let Some(s) = d.start {
+                    range(&format!("drones[{i}].start[{k}]"), s[k], -1e5, 1e5)?;
+                }
+            }
+        }
+        let g = &self.graph;
+        if g.pinning.len() != n {
+            return Err(Invalid::new(
+                "graph.pinning",
+                format!(
+                    "{} gains given for {n} drones: give one b_i per drone",
+                    g.pinning.len()
+                ),
+            ));
+        }
+        for (i, b) in g.pinning.iter().enumerate() {
+            range(&format!("graph.pinning[{i}]"), *b, 0.0, 1e6)?;
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for (k, e) in g.edges.iter().enumerate() {
+            let field = format!("graph.edges[{k}]");
+            if e.a >= n || e.b >= n {
+                return Err(Invalid::new(
+                    field,
+                    format!(
+                        "edge {}–{} names an unknown drone: ids are 0..{}",
+                        e.a,
+                        e.b,
+                        n - 1
+                    ),
+                ));
+            }
+            if e.a == e.b {
+                return Err(Invalid::new(field, format!("self-loop on drone {}", e.a)));
+            }
+            if !seen.insert((e.a.min(e.b), e.a.max(e.b))) {
+                return Err(Invalid::new(
+                    field,
+                    format!("edge {}–{} given twice", e.a, e.b),
+                ));
+            }
+            range(&format!("{field}.weight"), e.weight, 1e-9, 1e6)?;
+        }
+        let graph = self.graph();
+        for i in 0..n {
+            let deg = graph.neighbours(i).len();
+            if deg > MAX_NEIGHBOURS {
+                return Err(Invalid::new(
+                    "graph.edges",
+                    format!(
+                        "drone {i} has {deg} neighbours; at most {MAX_NEIGHBOURS} fit in a message"
+                    ),
+                ));
+            }
+        }
+        if let Some(i) = graph.unpinned_component_member(&vec![true; n]) {
+            return Err(Invalid::new(
+                "graph",
+                format!(
+                    "drone {i} has no path in the graph to a pinned drone (b_i > 0): \
+                     it could never learn where the formation is"
+                ),
+            ));
+        }
+        // Every pair closer than R_s, found on a grid (O(N), not N² pairs); the one named
+        // is the pair with the lowest higher id, then the lowest lower id.
+        let r_s = self.apf.r_s;
+        let starts: Vec<Vec3> = (0..n).map(|i| self.start_position(i)).collect();
+        let mut near = Vec::new();
+        swarmshow_core::spatial::pairs_within(&starts, r_s, &mut near);
+        if let Some(&(j, i, d)) = near
+            .iter()
+            .filter(|(_, _, d)| *d < r_s)
+            .min_by_key(|(j, i, _)| (*i, *j))
+        {
+            return Err(Invalid::new(
+                format!("drones[{i}].start"),
+                format!("drones {j} and {i} start {d:.3} m apart, closer than apf.r_s = {r_s} m"),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_disturbances(&self) -> Check {
+        let d = &self.disturbance;
+        for k in 0..3 {
+            range(&format!("disturbance.bias[{k}]"), d.bias[k], -1e4, 1e4)?;
+            range(
+                &format!("disturbance.amplitude[{k}]"),
+                d.amplitude[k],
+                0.0,
+                1e4,
+            )?;
+            range(&format!("wind.mean[{k}]"), self.wind.mean[k], -100.0, 100.0)?;
+            range(
+                &format!("wind.gust_sigma[{k}]"),
+                self.wind.gust_sigma[k],
+                0.0,
+                100.0,
+            )?;
+        }
+        range("disturbance.frequency_hz", d.frequency_hz, 0.0, 1e3)?;
+        range("wind.gust_tau_s", self.wind.gust_tau_s, 1e-3, 1e6)
+    }
+}
