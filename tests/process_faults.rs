@@ -56,7 +56,9 @@ fn seed() -> u64 {
 /// unscheduled losses scheduled; returns the replay's summary after checking that the
 /// CLI says record == replay.
 fn replay(dir: &Path, layout: &str) -> Summary {
-    let out = dir.join(format!("replay-{layout}"));
+    // Beside the run: a replay never writes into the run it replays.
+    let name = dir.file_name().expect("a run directory name").to_string_lossy();
+    let out = dir.with_file_name(format!("{name}-replay-{layout}"));
     let o = Command::new(swarmshow_exe())
         .arg("replay")
         .arg(dir)

@@ -10,6 +10,7 @@ use swarmshow::analysis::AnalysisError;
 use swarmshow::bridge::BridgeError;
 use swarmshow::config::{ConfigError, Invalid};
 use swarmshow::export::ExportError;
+use swarmshow::files::OverwriteError;
 use swarmshow::hosts::HostsError;
 use swarmshow::launch::LaunchError;
 use swarmshow::run::RunError;
@@ -99,6 +100,12 @@ impl ExitStatus for BridgeError {
     }
 }
 
+impl ExitStatus for OverwriteError {
+    fn exit_code(&self) -> u8 {
+        EXIT_BAD_INPUT
+    }
+}
+
 impl ExitStatus for RunError {
     fn exit_code(&self) -> u8 {
         bad_input_or_failed(matches!(self, RunError::Invalid(_)))
@@ -117,7 +124,7 @@ type AsStatus = for<'e> fn(&'e (dyn Error + 'static)) -> Option<&'e dyn ExitStat
 
 /// The error types that say their exit status: every library error the CLI can see
 /// whose status can be other than 1.
-const KNOWN: [AsStatus; 10] = [
+const KNOWN: [AsStatus; 11] = [
     as_status::<LaunchError>,
     as_status::<ShowError>,
     as_status::<ExportError>,
@@ -128,6 +135,7 @@ const KNOWN: [AsStatus; 10] = [
     as_status::<HostsError>,
     as_status::<BridgeError>,
     as_status::<RunError>,
+    as_status::<OverwriteError>,
 ];
 
 /// The exit status of a failed command: that of the outermost error in `e`'s chain

@@ -10,7 +10,7 @@ use swarmshow::show::files as show_files;
 use swarmshow::transport::Layout;
 use swarmshow::workers::Workers;
 
-use super::shared::{load, write_json};
+use super::shared::{load, refuse_dir_over, refuse_over, write_json};
 
 /// Measure every layout: µs per tick, ticks per second, real-time factor,
 /// drone-steps per second and peak memory, for generated swarms of N drones.
@@ -74,6 +74,11 @@ pub fn bench(args: BenchArgs) -> Result<ExitCode> {
     }
     let scenario = load(&config)?;
     let out = out.unwrap_or_else(|| Path::new("runs").join("bench"));
+    let inputs = swarmshow::show::fly::scenario_inputs(&config);
+    refuse_dir_over(&out, &inputs)?;
+    if let Some(p) = &json {
+        refuse_over(p, &inputs)?;
+    }
     if child {
         let (Some(&n), Some(&layout)) = (drones.first(), layouts.first()) else {
             anyhow::bail!("bench --child needs one --drones and one --layouts");

@@ -9,7 +9,7 @@ use swarmshow::show::check::Limits;
 use swarmshow::show::files as show_files;
 use swarmshow::workers::Workers;
 
-use super::shared::{show_progress, write_json};
+use super::shared::{refuse_over, show_inputs, show_progress, write_json};
 use crate::exit::EXIT_VIOLATIONS;
 
 /// Safety check of a show as Skybrush Studio checks one: minimum distance above
@@ -90,6 +90,9 @@ pub fn check(args: CheckArgs) -> Result<ExitCode> {
         limits,
     } = args;
     show_files::validate_fps("--fps", fps)?;
+    if let Some(p) = &json {
+        refuse_over(p, &show_inputs(&show))?;
+    }
     let pool = swarmshow::run::worker_pool()?;
     let workers = Workers::Pool(&pool);
     let (report, drift) = if show.is_dir() {

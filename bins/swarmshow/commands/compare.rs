@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 
-use super::shared::{load, write_json};
+use super::shared::{load, refuse_dir_over, refuse_over, write_json};
 
 /// Fly a scenario with each control strategy (in parallel threads) and print the
 /// paper's Table 3 with measured columns, as Markdown.
@@ -36,6 +36,11 @@ pub fn compare(args: CompareArgs) -> Result<ExitCode> {
     let scenario = load(&config)?;
     let list = swarmshow::analysis::parse_strategies(&strategies)?;
     let out = out.unwrap_or_else(|| Path::new("runs").join(format!("{}-compare", scenario.name)));
+    let inputs = swarmshow::show::fly::scenario_inputs(&config);
+    refuse_dir_over(&out, &inputs)?;
+    if let Some(p) = &json {
+        refuse_over(p, &inputs)?;
+    }
     let table = swarmshow::compare::compare(&scenario, &list, &out)
         .with_context(|| format!("comparing strategies on {}", config.display()))?;
     print!("{}", table.to_markdown());

@@ -8,7 +8,7 @@ use anyhow::Result;
 use swarmshow::show::files as show_files;
 use swarmshow::workers::Workers;
 
-use super::shared::{show_progress, write_json};
+use super::shared::{refuse_over, show_progress, write_json};
 use crate::exit::EXIT_VIOLATIONS;
 
 /// Compile a show storyboard (formations, transitions, colours), check it against
@@ -41,6 +41,12 @@ pub fn design(args: DesignArgs) -> Result<ExitCode> {
         fps,
     } = args;
     show_files::validate_fps("--fps", fps)?;
+    // The storyboard and its CSV parts stay as they are: refused before any work when
+    // -o or --json names one of them, and the default output checked once it is known.
+    let inputs = show_files::storyboard_inputs(&storyboard);
+    for p in output.iter().chain(&json) {
+        refuse_over(p, &inputs)?;
+    }
     let pool = swarmshow::run::worker_pool()?;
     let workers = Workers::Pool(&pool);
     let (bar, mut progress) = show_progress("planning");
@@ -54,6 +60,7 @@ pub fn design(args: DesignArgs) -> Result<ExitCode> {
     let report = report?;
     println!("{report}");
     let out = output.unwrap_or_else(|| show_files::default_output(&d.show));
+    refuse_over(&out, &inputs)?;
     show_files::write_skybrush(&d.show, &out, fps)?;
     let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
     println!(

@@ -8,7 +8,7 @@ use anyhow::Result;
 use swarmshow::export::{ExportError, ExportOptions, Format};
 use swarmshow::show::files as show_files;
 
-use super::shared::show_progress;
+use super::shared::{refuse_over, run_inputs, show_progress};
 
 /// Write a run's log as tables (`--format csv|parquet`: one row per recorded tick
 /// and drone, and the events), or the flown show of a show run (or, with
@@ -109,6 +109,7 @@ pub fn export(args: ExportArgs) -> Result<ExitCode> {
                     "flown.zip"
                 })
             });
+            refuse_over(&out, &run_inputs(&run_dir))?;
             let n = show_files::export_run(&run_dir, &out, fps, designed)?;
             println!("{} ({n} drones at {fps} fps)", out.display());
             return Ok(ExitCode::SUCCESS);
@@ -121,6 +122,11 @@ pub fn export(args: ExportArgs) -> Result<ExitCode> {
     }
     if designed {
         return refuse("--designed", "--format skybrush");
+    }
+    // Both tables, wherever -o puts them, stay off the run's own files.
+    let (flight, events) = swarmshow::export::output_paths(&run_dir, output.as_deref(), format);
+    for p in [&flight, &events] {
+        refuse_over(p, &run_inputs(&run_dir))?;
     }
     let opts = ExportOptions {
         format,

@@ -6,7 +6,7 @@ use swarmshow::files::PlanFile;
 
 use anyhow::{Context, Result};
 
-use super::shared::{load, with_overrides};
+use super::shared::{load, refuse_over, with_overrides};
 
 /// Plan the virtual leader's path (Q-learning or A*, then a B-spline) and report it.
 #[derive(clap::Args)]
@@ -36,6 +36,10 @@ pub fn plan(args: PlanArgs) -> Result<ExitCode> {
         csv,
         seed,
     } = args;
+    let inputs = swarmshow::show::fly::scenario_inputs(&config);
+    for p in output.iter().chain(&json).chain(&csv) {
+        refuse_over(p, &inputs)?;
+    }
     let scenario = with_overrides(load(&config)?, seed, None, Vec::new(), &config)?;
     let started = std::time::Instant::now();
     let plan = swarmshow::run::plan_scenario(&scenario, true)

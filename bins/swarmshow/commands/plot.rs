@@ -20,6 +20,7 @@ pub struct PlotArgs {
 pub fn plot(args: PlotArgs) -> Result<ExitCode> {
     let PlotArgs { run_dir, out } = args;
     let out = out.unwrap_or_else(|| run_dir.join("plots"));
+    super::shared::refuse_dir_over(&out, &super::shared::run_inputs(&run_dir))?;
     let files = swarmshow::analysis::plot_run(&run_dir, &out)?;
     for f in files {
         println!("{}", f.display());

@@ -21,7 +21,8 @@ pub struct ReplayArgs {
     /// Where the replay's drones run.
     #[arg(long, value_parser = super::shared::layout_parser(), default_value = "sequential")]
     layout: Layout,
-    /// Run directory of the replay; default RUN_DIR/replay-<layout>.
+    /// Run directory of the replay, outside RUN_DIR; default RUN_DIR-replay-<layout>
+    /// beside it.
     #[arg(short, long)]
     out: Option<PathBuf>,
 }

@@ -86,6 +86,14 @@ pub fn fly(
     } = args;
     let config = config.as_path();
     let scenario = with_overrides(load(config)?, seed, log_every, faults, config)?;
+    // The run directory the launch writes (its default as `launch` chooses it) must not
+    // be, hold or lie in what it reads: the scenario, its show, the hosts file.
+    let out_dir = out
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join(&scenario.name));
+    let mut inputs = swarmshow::show::fly::scenario_inputs(config);
+    inputs.extend(hosts.clone());
+    refuse_dir_over(&out_dir, &inputs)?;
     if scenario.show.is_some() && drones.is_some() {
         return Err(swarmshow::config::Invalid::new(
             "--drones",
@@ -129,6 +137,48 @@ pub fn fly(
         return Ok(ExitCode::from(EXIT_UNSCHEDULED_LOSS));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The files a run directory holds as its record ([`swarmshow::run::RECORD_FILES`]):
+/// what the commands that read a run read, and none may write over.
+pub fn run_inputs(dir: &Path) -> Vec<PathBuf> {
+    swarmshow::run::RunDir {
+        dir: dir.to_path_buf(),
+    }
+    .records()
+}
+
+/// The files a show input reads: a run directory's record, a storyboard and its CSV
+/// parts, or the file itself (a zip).
+pub fn show_inputs(path: &Path) -> Vec<PathBuf> {
+    if path.is_dir() {
+        run_inputs(path)
+    } else if path.extension().is_some_and(|e| e == "toml") {
+        swarmshow::show::files::storyboard_inputs(path)
+    } else {
+        vec![path.to_path_buf()]
+    }
+}
+
+/// Refuse to write the file `output` over any of `inputs` (after symlinks and hard
+/// links): exit 2, nothing written.
+pub fn refuse_over(output: &Path, inputs: &[PathBuf]) -> Result<()> {
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    Ok(swarmshow::files::refuse_output_over_inputs(
+        output,
+        &inputs,
+        &[],
+    )?)
+}
+
+/// Refuse an output directory that is, lies inside or contains any of `inputs`.
+pub fn refuse_dir_over(output_dir: &Path, inputs: &[PathBuf]) -> Result<()> {
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    Ok(swarmshow::files::refuse_output_dir_over_inputs(
+        output_dir,
+        &inputs,
+        &[],
+    )?)
 }
 
 /// A progress bar over `what` for the show commands' long steps.

@@ -36,6 +36,7 @@ pub fn view(args: ViewArgs) -> Result<ExitCode> {
             Path::new("runs").join(stem).join("view.html")
         }
     });
+    super::shared::refuse_over(&out, &super::shared::show_inputs(&input))?;
     let pool = swarmshow::run::worker_pool()?;
     let s = swarmshow::view::view(&input, &out, fps, Workers::Pool(&pool))?;
     println!(

@@ -8,7 +8,20 @@
 //! `AtomicFile` as they go; whole buffers (a plan, a summary, a page) go through
 //! [`write_atomic`]. Nothing else in swarmshow renames a file into place.
 //!
-//! A leaf: it depends on nothing, so the formats, the runtime and the tools share it.
+//! Reading is bounded here too ([`read`]): only regular files, each within a byte limit
+//! enforced while it is read ([`open_input`], [`read_input`]). And no command writes
+//! over its inputs ([`guard`]: [`refuse_output_over_inputs`]).
+//!
+//! A leaf: it depends on nothing but `libc`, so the formats, the transport, the runtime
+//! and the tools share it.
+
+pub mod guard;
+pub mod read;
+
+pub use guard::{OverwriteError, refuse_output_dir_over_inputs, refuse_output_over_inputs};
+pub use read::{
+    InputError, InputFile, InputLimit, InputProblem, open_input, read_input, read_input_to_string,
+};
 
 use std::fs::File;
 use std::io::{self, Seek, SeekFrom, Write};

@@ -24,6 +24,31 @@ pub use swarmshow_core::node::params::{
 };
 pub use swarmshow_core::validation::ConfigError;
 
+/// Largest scenario file read: 256 MiB. A scenario as a run directory stores it, a show's
+/// resolved with a drone table and k-nearest graph edges for each of up to 100,000
+/// drones, is ≈ 25 MB; a hand-written one is a few kB.
+pub const SCENARIO_FILE_LIMIT: swarmshow_files::InputLimit =
+    swarmshow_files::InputLimit::new(256 << 20, "a scenario file");
+
+/// The text of the scenario file `path`: a regular file within
+/// [`SCENARIO_FILE_LIMIT`]. A file refused (not a regular file, too large, not text) is
+/// a [`ConfigError::Parse`] naming it; one the system cannot read, [`ConfigError::Io`].
+pub fn read_scenario_text(path: &Path) -> Result<String, ConfigError> {
+    swarmshow_files::read_input_to_string(path, SCENARIO_FILE_LIMIT).map_err(|e| {
+        if e.is_refused() {
+            ConfigError::Parse {
+                path: path.display().to_string(),
+                message: e.reason(),
+            }
+        } else {
+            ConfigError::Io {
+                path: path.display().to_string(),
+                reason: e.into_io_error(),
+            }
+        }
+    })
+}
+
 /// A whole scenario: the swarm, its controllers, the world and the show path.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -229,13 +254,11 @@ impl Scenario {
         Ok(ValidScenario(self))
     }
 
-    /// Read, parse and validate a scenario file.
+    /// Read, parse and validate a scenario file (a regular file of at most
+    /// [`SCENARIO_FILE_LIMIT`]).
     pub fn load(path: &Path) -> Result<ValidScenario, ConfigError> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|reason| ConfigError::Io {
-            path: shown.clone(),
-            reason,
-        })?;
+        let text = read_scenario_text(path)?;
         Self::from_toml(&text, &shown)
     }
 

@@ -10,6 +10,17 @@ use std::path::{Path, PathBuf};
 use swarmshow_core::planning::{Plan, PlanError};
 
 pub use swarmshow_files::{AtomicFile, partial_path, write_atomic};
+pub use swarmshow_files::{
+    InputError, InputLimit, OverwriteError, read_input, read_input_to_string,
+    refuse_output_dir_over_inputs, refuse_output_over_inputs,
+};
+
+/// A file read one bounded record at a time, the run log: no limit on the whole.
+pub const STREAMED: InputLimit = InputLimit::new(u64::MAX, "a streamed file");
+
+/// Largest `plan.bin` read: 1 GiB, the bound its decoder keeps (a plan is a B-spline of
+/// a few hundred control points: kilobytes).
+const PLAN_FILE_LIMIT: InputLimit = InputLimit::new((1 << 30) + 12, "a plan.bin");
 
 fn plan_io((path, source): (PathBuf, std::io::Error)) -> PlanError {
     PlanError::Io { path, source }
@@ -35,9 +46,18 @@ impl PlanFile for Plan {
 
     fn load(path: impl AsRef<Path>) -> Result<Self, PlanError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| PlanError::Io {
-            path: path.to_path_buf(),
-            source,
+        let bytes = swarmshow_files::read_input(path, PLAN_FILE_LIMIT).map_err(|e| {
+            if e.is_refused() {
+                PlanError::Format {
+                    path: path.to_path_buf(),
+                    reason: e.reason(),
+                }
+            } else {
+                PlanError::Io {
+                    path: path.to_path_buf(),
+                    source: e.into_io_error(),
+                }
+            }
         })?;
         Self::from_bytes(&bytes, path)
     }

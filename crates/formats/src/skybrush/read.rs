@@ -3,7 +3,6 @@
 
 use std::collections::BTreeMap;
 use std::fmt;
-use std::fs;
 use std::io::{self, BufReader, Read, Seek};
 use std::path::Path;
 
@@ -98,13 +97,31 @@ pub fn read_zip(path: &Path) -> Result<Vec<SampledDrone>> {
     read_zip_with(path, &ReadLimits::default())
 }
 
+/// A zip archive is opened as a regular file; what is read of it is bounded by the
+/// [`ReadLimits`] of its entries, not by this.
+const ZIP_FILE: swarmshow_files::InputLimit =
+    swarmshow_files::InputLimit::new(u64::MAX, "a Skybrush zip");
+
 /// [`read_zip`] with caller-chosen caps.
 pub fn read_zip_with(path: &Path, limits: &ReadLimits) -> Result<Vec<SampledDrone>> {
     let origin = path.display().to_string();
-    let file = fs::File::open(path).map_err(|source| SkybrushError::Io {
-        file: origin.clone(),
-        reason: source,
-    })?;
+    // A regular file only; the archive is read by seeking, within the entry caps of
+    // `limits`, so the file itself needs no byte limit.
+    let file = swarmshow_files::open_input(path, ZIP_FILE)
+        .map_err(|e| {
+            if e.is_refused() {
+                SkybrushError::BadEntry {
+                    file: origin.clone(),
+                    message: e.reason(),
+                }
+            } else {
+                SkybrushError::Io {
+                    file: origin.clone(),
+                    reason: e.into_io_error(),
+                }
+            }
+        })?
+        .into_file();
     read_archive(BufReader::new(file), &origin, limits)
 }
 

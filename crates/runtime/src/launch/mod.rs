@@ -175,7 +175,8 @@ impl LaunchError {
             | LaunchError::Iox(IoxError::Tuning { .. })
             | LaunchError::Invalid { .. }
             | LaunchError::Bridge(swarmshow_transport::bridge::BridgeError::Hosts(_))
-            | LaunchError::Run(RunError::Invalid(_)) => 2,
+            | LaunchError::Run(RunError::Invalid(_))
+            | LaunchError::Plan(PlanError::Format { .. }) => 2,
             _ => 1,
         }
     }
@@ -694,7 +695,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
         });
     }
     let summary = read_summary(&dir.summary())?;
-    let stats = std::fs::read_to_string(dir.dir.join("processes.json"))
+    let stats = swarmshow_files::read_input_to_string(&dir.dir.join("processes.json"), STATS_LIMIT)
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
     Ok(LaunchReport {
@@ -710,9 +711,25 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
     })
 }
 
-/// Read a run's `summary.json`.
+/// Largest `summary.json` read: 256 MiB (its events, a few per lost drone, of up to
+/// 65,536 drones, are a few MB).
+pub const SUMMARY_LIMIT: swarmshow_files::InputLimit =
+    swarmshow_files::InputLimit::new(256 << 20, "a summary.json");
+
+/// Largest `processes.json` read: 64 MiB (a few hundred bytes per process of up to
+/// 65,537 processes).
+const STATS_LIMIT: swarmshow_files::InputLimit =
+    swarmshow_files::InputLimit::new(64 << 20, "a processes.json");
+
+/// Read a run's `summary.json`: a regular file within [`SUMMARY_LIMIT`].
 pub fn read_summary(path: &Path) -> Result<Summary> {
-    let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+    let text = swarmshow_files::read_input_to_string(path, SUMMARY_LIMIT).map_err(|e| {
+        if e.is_refused() {
+            invalid(&path.display().to_string(), e.reason())
+        } else {
+            io_err(path)(e.into_io_error())
+        }
+    })?;
     serde_json::from_str(&text).map_err(|e| LaunchError::Io {
         path: path.display().to_string(),
         reason: std::io::Error::new(std::io::ErrorKind::InvalidData, e),

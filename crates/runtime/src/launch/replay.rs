@@ -20,7 +20,7 @@ pub struct ReplayOptions {
     pub run_dir: PathBuf,
     /// The layout of the replay (any: the recorded hash holds in every layout).
     pub layout: Layout,
-    /// Where the replay goes; default `RUN_DIR/replay-<layout>`.
+    /// Where the replay goes; default `<RUN_DIR>-replay-<layout>` ([`default_out`]).
     pub out: Option<PathBuf>,
     /// Where `swarmshow-plant` and `swarmshow-drone` are (processes layout).
     pub bin_dir: Option<PathBuf>,
@@ -33,7 +33,7 @@ pub struct ReplayOptions {
 }
 
 impl ReplayOptions {
-    /// Replay `run_dir` sequentially into `RUN_DIR/replay-sequential`.
+    /// Replay `run_dir` sequentially into `<RUN_DIR>-replay-sequential`.
     pub fn new(run_dir: &Path) -> Self {
         Self {
             run_dir: run_dir.to_path_buf(),
@@ -45,6 +45,18 @@ impl ReplayOptions {
             progress: false,
         }
     }
+}
+
+/// Where a replay goes by default: `<RUN_DIR>-replay-<layout>`, beside the run (never
+/// inside it).
+pub fn default_out(run_dir: &Path, layout: Layout) -> PathBuf {
+    let dir = match run_dir.file_name() {
+        Some(_) => run_dir.to_path_buf(),
+        // `.` or `..`: name the directory itself.
+        None => run_dir.canonicalize().unwrap_or_else(|_| run_dir.to_path_buf()),
+    };
+    let name = dir.file_name().map_or("run".into(), |n| n.to_string_lossy().into_owned());
+    dir.with_file_name(format!("{name}-replay-{}", layout.name()))
 }
 
 /// The outcome of a replay.
@@ -104,14 +116,18 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport> {
         })
         .map_err(|e| invalid("losses.toml", e.to_string()))?;
     let plan = Plan::load(recorded.plan())?;
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out(&recorded.dir, opts.layout));
+    // The replay never writes into the run it replays: a replay that diverged must not
+    // erase the evidence.
+    crate::files::refuse_output_dir_over_inputs(&out, &[], &[&recorded.dir])
+        .map_err(|e| invalid("--out", e.to_string()))?;
     let mut o = LaunchOptions::new(scenario);
     o.layout = opts.layout;
     o.plan = Some(plan);
-    o.out = Some(
-        opts.out
-            .clone()
-            .unwrap_or_else(|| recorded.dir.join(format!("replay-{}", opts.layout.name()))),
-    );
+    o.out = Some(out);
     o.bin_dir = opts.bin_dir.clone();
     o.run_id = opts.run_id.clone();
     o.echo_stderr = opts.echo_stderr;

@@ -288,7 +288,14 @@ impl LogReader {
             path: shown.clone(),
             message,
         };
-        let file = File::open(path).map_err(io(path))?;
+        // Only a regular file (a FIFO or a device is refused, naming it); no byte limit:
+        // a log is read one bounded record at a time and may be terabytes.
+        let file = swarmshow_files::open_input(path, crate::files::STREAMED)
+            .map_err(|e| match e.is_refused() {
+                true => format(e.reason()),
+                false => io(path)(e.into_io_error()),
+            })?
+            .into_file();
         let mut input = BufReader::with_capacity(1 << 20, file);
         let mut magic = [0u8; 8];
         input

@@ -19,7 +19,28 @@ pub struct RunDir {
     pub dir: PathBuf,
 }
 
+/// The files a run directory holds as the record of its run, which the commands that
+/// read a run read (and none may write over): the scenario, plan and show flown, the
+/// log (and the partial log of a run that did not finish), the summary, the losses,
+/// the processes' statistics and a multi-host run's hosts file.
+pub const RECORD_FILES: [&str; 9] = [
+    "scenario.toml",
+    "plan.bin",
+    "show.bin",
+    "log.bin",
+    "log.bin.partial",
+    "summary.json",
+    "losses.toml",
+    "processes.json",
+    "hosts.toml",
+];
+
 impl RunDir {
+    /// The paths of [`RECORD_FILES`] in this directory, whether they exist or not.
+    pub fn records(&self) -> Vec<PathBuf> {
+        RECORD_FILES.iter().map(|f| self.dir.join(f)).collect()
+    }
+
     /// Create `dir` (and parents) and write the scenario and the plan into it.
     /// Faults scheduled after the last tick are refused here, before any file is
     /// written or any process started.

@@ -40,23 +40,13 @@ impl Losses {
     /// Read `losses.toml` (bounded); a run directory without one lost nothing
     /// unscheduled.
     pub fn load(path: &Path) -> Result<Self, RunError> {
-        use std::io::Read;
-        let file = match std::fs::File::open(path) {
-            Ok(f) => f,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Self::default()),
-            Err(e) => return Err(io_err(path)(e)),
+        let limit = swarmshow_files::InputLimit::new(Self::MAX_BYTES, "a losses.toml");
+        let text = match swarmshow_files::read_input_to_string(path, limit) {
+            Ok(t) => t,
+            Err(e) if e.is_not_found() => return Ok(Self::default()),
+            Err(e) if e.is_refused() => return Err(RunError::Invalid(e.to_string())),
+            Err(e) => return Err(io_err(path)(e.into_io_error())),
         };
-        let mut text = String::new();
-        file.take(Self::MAX_BYTES + 1)
-            .read_to_string(&mut text)
-            .map_err(io_err(path))?;
-        if text.len() as u64 > Self::MAX_BYTES {
-            return Err(RunError::Invalid(format!(
-                "{}: larger than {} MiB",
-                path.display(),
-                Self::MAX_BYTES >> 20
-            )));
-        }
         let losses: Self = toml::from_str(&text)
             .map_err(|e| RunError::Invalid(format!("{}: {e}", path.display())))?;
         if let Some(f) = losses

@@ -31,7 +31,7 @@ use crate::config::ValidScenario;
 use crate::log::LogError;
 use crate::summary::Summary;
 
-pub use dir::{RunDir, log_size, tick_count};
+pub use dir::{RECORD_FILES, RunDir, log_size, tick_count};
 pub use flight::Flight;
 pub use layout::{PARALLEL_MIN_DRONES, with_show, worker_pool};
 pub use losses::Losses;

@@ -94,30 +94,55 @@ pub fn design_file(
     design::compile(&board, &files, workers, progress).map_err(wrap)
 }
 
-/// Read and validate a storyboard file.
+/// Largest storyboard read: [`storyboard::MAX_FILE_BYTES`] (16 MiB); a storyboard of
+/// 100,000 drones names its formations, it does not list their points.
+const STORYBOARD_LIMIT: swarmshow_files::InputLimit =
+    swarmshow_files::InputLimit::new(storyboard::MAX_FILE_BYTES, "a storyboard");
+
+/// Read and validate a storyboard file: a regular file within [`STORYBOARD_LIMIT`].
 pub fn load_storyboard(path: &Path) -> Result<Storyboard, StoryboardError> {
     let origin = path.display().to_string();
-    let io = |reason| StoryboardError::Io {
-        path: origin.clone(),
-        reason,
-    };
-    let len = std::fs::metadata(path).map_err(io)?.len();
-    if len > storyboard::MAX_FILE_BYTES {
-        return Err(StoryboardError::Invalid {
-            path: origin,
-            field: "(file)".into(),
-            message: format!(
-                "{len} bytes; a storyboard may have at most {}",
-                storyboard::MAX_FILE_BYTES
-            ),
-        });
-    }
-    let text = std::fs::read_to_string(path).map_err(io)?;
+    let text = swarmshow_files::read_input_to_string(path, STORYBOARD_LIMIT).map_err(|e| {
+        if e.is_refused() {
+            StoryboardError::Parse {
+                path: origin.clone(),
+                message: e.reason(),
+            }
+        } else {
+            StoryboardError::Io {
+                path: origin.clone(),
+                reason: e.into_io_error(),
+            }
+        }
+    })?;
     Storyboard::from_toml(&text, &origin)
 }
 
-/// Largest static-formation CSV read, bytes.
-const MAX_CSV_BYTES: u64 = 64 << 20;
+/// Largest static-formation CSV part read: 64 MiB (100,000 points of a few dozen bytes
+/// each is ≈ 5 MB).
+const CSV_PART_LIMIT: swarmshow_files::InputLimit =
+    swarmshow_files::InputLimit::new(64 << 20, "a CSV part");
+
+/// The files a storyboard reads: itself and every CSV part it names. A storyboard that
+/// cannot be read names only itself (reading it will fail with the reason).
+pub fn storyboard_inputs(path: &Path) -> Vec<PathBuf> {
+    let mut files = vec![path.to_path_buf()];
+    let Ok(board) = load_storyboard(path) else {
+        return files;
+    };
+    let base = path.parent().unwrap_or(Path::new("."));
+    for step in &board.steps {
+        if let StepConfig::Formation(f) = step {
+            files.extend(
+                f.parts
+                    .iter()
+                    .filter_map(|p| p.file.as_deref())
+                    .map(|file| Storyboard::resolve(base, file)),
+            );
+        }
+    }
+    files
+}
 
 /// Read every static-formation CSV the storyboard names (paths relative to `base`).
 pub fn load_formation_files(
@@ -141,16 +166,8 @@ pub fn load_formation_files(
                 field: field.clone(),
                 message,
             };
-            let len = std::fs::metadata(&path)
-                .map_err(|e| err(format!("{shown}: cannot read: {e}")))?
-                .len();
-            if len > MAX_CSV_BYTES {
-                return Err(err(format!(
-                    "{shown}: {len} bytes; a formation CSV may have at most {MAX_CSV_BYTES}"
-                )));
-            }
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| err(format!("{shown}: cannot read: {e}")))?;
+            let text = swarmshow_files::read_input_to_string(&path, CSV_PART_LIMIT)
+                .map_err(|e| err(e.to_string()))?;
             let points = parse_formation_csv(&shown, &text).map_err(|error| DesignError::Csv {
                 field: field.clone(),
                 error: Box::new(error),

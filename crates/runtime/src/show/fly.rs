@@ -15,7 +15,6 @@
 //! The resolved scenario (with its drones and graph) and `show.bin` are written into
 //! the run directory, so the plant and every drone process read the same show.
 
-use std::io::Read;
 use std::path::Path;
 
 use crate::config::{ConfigError, Scenario, ValidScenario};
@@ -27,6 +26,10 @@ use swarmshow_core::workers::Workers;
 
 pub use swarmshow_core::formation::k_nearest_edges;
 pub use swarmshow_core::show::flight::{MAX_BYTES, ShowFlight, Takeover, nearest_spare};
+
+/// Largest `show.bin` read: [`MAX_BYTES`] (4 GiB), the bound its decoder keeps.
+const SHOW_FILE_LIMIT: swarmshow_files::InputLimit =
+    swarmshow_files::InputLimit::new(MAX_BYTES, "a show.bin");
 
 /// `show.bin`'s file ([`ShowFlight::to_bytes`], written whole). A trait, because
 /// [`ShowFlight`] lives in the pure core, which reads and writes no file.
@@ -55,13 +58,30 @@ impl ShowFile for ShowFlight {
             path: shown.clone(),
             message,
         };
-        let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot read: {e}")))?;
-        let mut bytes = Vec::new();
-        file.take(MAX_BYTES + 1)
-            .read_to_end(&mut bytes)
-            .map_err(|e| bad(format!("cannot read: {e}")))?;
+        let bytes = swarmshow_files::read_input(path, SHOW_FILE_LIMIT).map_err(|e| bad(e.reason()))?;
         ShowFlight::from_bytes(&bytes).map_err(bad)
     }
+}
+
+/// The files a scenario reads: itself and, for a show scenario, the show it names (a
+/// storyboard with its CSV parts, or a zip). A scenario that cannot be read names only
+/// itself (loading it will fail with the reason).
+pub fn scenario_inputs(path: &Path) -> Vec<std::path::PathBuf> {
+    let mut files = vec![path.to_path_buf()];
+    let show = crate::config::read_scenario_text(path)
+        .ok()
+        .and_then(|text| toml::from_str::<toml::Table>(&text).ok())
+        .and_then(|t| t.get("show")?.get("file")?.as_str().map(String::from));
+    if let Some(file) = show {
+        let base = path.parent().unwrap_or(Path::new("."));
+        let show_path = swarmshow_core::show::storyboard::Storyboard::resolve(base, &file);
+        if show_path.extension().is_some_and(|e| e == "toml") {
+            files.extend(crate::show::files::storyboard_inputs(&show_path));
+        } else {
+            files.push(show_path);
+        }
+    }
+    files
 }
 
 /// Read a scenario file; when it flies a show (`[show]` without `drones`), load the
@@ -73,10 +93,7 @@ pub fn load_scenario(
     workers: Workers<'_>,
 ) -> Result<(ValidScenario, Option<std::sync::Arc<ShowFlight>>), ShowError> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| ShowError::Unsupported {
-        path: shown.clone(),
-        message: format!("cannot read: {e}"),
-    })?;
+    let text = crate::config::read_scenario_text(path)?;
     let value: toml::Table = match toml::from_str(&text) {
         Ok(v) => v,
         // Let the scenario parser report the syntax error with its line.

@@ -64,18 +64,25 @@ impl RunData {
         let scenario = Scenario::from_toml(&log.header.scenario_toml, &origin)?;
         let plan = Plan::load(run_dir.join("plan.bin"))?;
         let summary_path = run_dir.join("summary.json");
-        let every_tick = match std::fs::read_to_string(&summary_path) {
+        let limit = swarmshow_runtime::launch::SUMMARY_LIMIT;
+        let every_tick = match swarmshow_files::read_input_to_string(&summary_path, limit) {
             Ok(text) => Some(
                 serde_json::from_str(&text).map_err(|e| AnalysisError::Format {
                     path: summary_path.display().to_string(),
                     message: format!("not a run summary: {e}"),
                 })?,
             ),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-            Err(reason) => {
+            Err(e) if e.is_not_found() => None,
+            Err(e) if e.is_refused() => {
+                return Err(AnalysisError::Format {
+                    path: summary_path.display().to_string(),
+                    message: e.reason(),
+                });
+            }
+            Err(e) => {
                 return Err(AnalysisError::Io {
                     path: summary_path.display().to_string(),
-                    reason,
+                    reason: e.into_io_error(),
                 });
             }
         };

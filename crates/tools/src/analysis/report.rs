@@ -99,6 +99,7 @@ impl AnalysisError {
             AnalysisError::Log(LogError::Format { .. })
                 | AnalysisError::Config(_)
                 | AnalysisError::Format { .. }
+                | AnalysisError::Plan(PlanError::Format { .. })
         )
     }
 }

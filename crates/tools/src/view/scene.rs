@@ -680,7 +680,14 @@ fn proximity_violations(
 /// The events of a run: summary.json's when it is there, else the log's.
 fn read_events(dir: &Path, dt: f64) -> Result<Vec<SceneEvent>, ViewError> {
     let summary = dir.join("summary.json");
-    if let Ok(text) = std::fs::read_to_string(&summary) {
+    let limit = swarmshow_runtime::launch::SUMMARY_LIMIT;
+    let text = match swarmshow_files::read_input_to_string(&summary, limit) {
+        Ok(text) => Some(text),
+        Err(e) if e.is_refused() => return Err(ViewError::Input(e.to_string())),
+        // No summary (a run that did not complete): the log's events.
+        Err(_) => None,
+    };
+    if let Some(text) = text {
         let s: swarmshow_runtime::summary::Summary = serde_json::from_str(&text)
             .map_err(|e| ViewError::Input(format!("{}: {e}", summary.display())))?;
         return Ok(s.events.iter().map(|e| scene_event(e, dt)).collect());

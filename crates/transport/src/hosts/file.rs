@@ -39,6 +39,50 @@ pub struct HostSpec {
     pub iox_root: Option<PathBuf>,
 }
 
+/// Why [`open_regular`] did not open a file.
+enum Opened {
+    Io(std::io::Error),
+    /// What the path names instead ("a FIFO").
+    NotRegular(&'static str),
+}
+
+/// `path` opened for reading if it is a regular file: opened with `O_NONBLOCK` (a FIFO
+/// cannot block the open) and checked on the opened handle. The transport does not
+/// depend on `swarmshow-files` (docs/design.md §1), whose `open_input` the other
+/// crates use for the same; the caller bounds the bytes it reads.
+fn open_regular(path: &Path) -> std::result::Result<std::fs::File, Opened> {
+    use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
+    let kind = |t: std::fs::FileType| {
+        if t.is_fifo() {
+            "a FIFO"
+        } else if t.is_char_device() {
+            "a character device"
+        } else if t.is_block_device() {
+            "a block device"
+        } else if t.is_dir() {
+            "a directory"
+        } else if t.is_socket() {
+            "a socket"
+        } else {
+            "something else"
+        }
+    };
+    let before = std::fs::metadata(path).map_err(Opened::Io)?;
+    if !before.is_file() {
+        return Err(Opened::NotRegular(kind(before.file_type())));
+    }
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
+        .open(path)
+        .map_err(Opened::Io)?;
+    let meta = file.metadata().map_err(Opened::Io)?;
+    if !meta.is_file() {
+        return Err(Opened::NotRegular(kind(meta.file_type())));
+    }
+    Ok(file)
+}
+
 impl HostsFile {
     /// Read, parse and validate a hosts file; refuses files over [`MAX_FILE_BYTES`].
     pub fn load(path: &Path) -> Result<HostsFile> {
@@ -47,7 +91,15 @@ impl HostsFile {
             path: shown.clone(),
             reason,
         };
-        let file = std::fs::File::open(path).map_err(io)?;
+        let file = open_regular(path).map_err(|e| match e {
+            Opened::Io(e) => io(e),
+            Opened::NotRegular(what) => HostsError::Parse {
+                path: shown.clone(),
+                message: format!(
+                    "is {what}, not a regular file; swarmshow reads only regular files"
+                ),
+            },
+        })?;
         let mut bytes = Vec::new();
         file.take(MAX_FILE_BYTES + 1)
             .read_to_end(&mut bytes)
