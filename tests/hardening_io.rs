@@ -34,7 +34,11 @@ fn swarmshow<S: AsRef<OsStr>>(cwd: &Path, args: &[S]) -> (Option<i32>, String) {
         .stderr(Stdio::piped())
         .spawn()
         .expect("start swarmshow");
-    let status = common::wait_child(&mut child, &format!("swarmshow {}", shown.join(" ")), PROMPT);
+    let status = common::wait_child(
+        &mut child,
+        &format!("swarmshow {}", shown.join(" ")),
+        PROMPT,
+    );
     let mut err = String::new();
     use std::io::Read;
     if let Some(mut e) = child.stderr.take() {
@@ -48,7 +52,12 @@ fn fifo(path: &Path) {
     let _ = std::fs::remove_file(path);
     let c = std::ffi::CString::new(path.as_os_str().as_encoded_bytes()).expect("a path");
     // SAFETY: a valid NUL-terminated path.
-    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0, "mkfifo {}", path.display());
+    assert_eq!(
+        unsafe { libc::mkfifo(c.as_ptr(), 0o600) },
+        0,
+        "mkfifo {}",
+        path.display()
+    );
 }
 
 /// Make `path` a symlink to `/dev/zero`.
@@ -70,7 +79,10 @@ fn assert_refused_input(what: &str, (code, err): (Option<i32>, String), path: &P
         path.display()
     );
     assert!(err.contains("not a regular file"), "{what}: {err}");
-    assert!(!err.contains("Error {") && !err.contains("kind:"), "{what}: Debug text: {err}");
+    assert!(
+        !err.contains("Error {") && !err.contains("kind:"),
+        "{what}: Debug text: {err}"
+    );
 }
 
 /// A storyboard of two drones whose one formation is the CSV part `part.csv`.
@@ -95,7 +107,15 @@ fn tiny_run(dir: &Path, name: &str) -> PathBuf {
     let scenario = dir.join(format!("{name}.toml"));
     std::fs::write(&scenario, common::tiny_toml(40)).expect("write the scenario");
     let run = dir.join(name);
-    let (code, err) = swarmshow(dir, &[OsStr::new("run"), scenario.as_os_str(), OsStr::new("--out"), run.as_os_str()]);
+    let (code, err) = swarmshow(
+        dir,
+        &[
+            OsStr::new("run"),
+            scenario.as_os_str(),
+            OsStr::new("--out"),
+            run.as_os_str(),
+        ],
+    );
     assert_eq!(code, Some(0), "the tiny run: {err}");
     for f in ["scenario.toml", "plan.bin", "log.bin", "summary.json"] {
         assert!(run.join(f).is_file(), "the run has {f}");
@@ -147,11 +167,25 @@ fn fifos_and_dev_zero_given_as_any_input_are_refused_at_once_naming_the_path() {
         make(&board);
         let zip = out.join("show.zip");
         for args in [
-            vec![OsStr::new("design"), board.as_os_str(), OsStr::new("-o"), zip.as_os_str()],
+            vec![
+                OsStr::new("design"),
+                board.as_os_str(),
+                OsStr::new("-o"),
+                zip.as_os_str(),
+            ],
             vec![OsStr::new("check"), board.as_os_str()],
-            vec![OsStr::new("view"), board.as_os_str(), OsStr::new("-o"), out.join("v.html").as_os_str()],
+            vec![
+                OsStr::new("view"),
+                board.as_os_str(),
+                OsStr::new("-o"),
+                out.join("v.html").as_os_str(),
+            ],
         ] {
-            assert_refused_input(&format!("{kind} as a storyboard"), swarmshow(&d, &args), &board);
+            assert_refused_input(
+                &format!("{kind} as a storyboard"),
+                swarmshow(&d, &args),
+                &board,
+            );
         }
         assert!(!zip.exists(), "nothing is written");
 
@@ -159,20 +193,40 @@ fn fifos_and_dev_zero_given_as_any_input_are_refused_at_once_naming_the_path() {
         let scenario = d.join("hostile_scenario.toml");
         make(&scenario);
         for args in [
-            vec![OsStr::new("run"), scenario.as_os_str(), OsStr::new("--out"), out.join("run").as_os_str()],
+            vec![
+                OsStr::new("run"),
+                scenario.as_os_str(),
+                OsStr::new("--out"),
+                out.join("run").as_os_str(),
+            ],
             vec![OsStr::new("plan"), scenario.as_os_str()],
         ] {
-            assert_refused_input(&format!("{kind} as a scenario"), swarmshow(&d, &args), &scenario);
+            assert_refused_input(
+                &format!("{kind} as a scenario"),
+                swarmshow(&d, &args),
+                &scenario,
+            );
         }
         // A show scenario naming a hostile show file.
         let show_scenario = d.join("show_scenario.toml");
-        std::fs::write(&show_scenario, "name = \"s\"\n[show]\nfile = \"hostile_show.zip\"\n")
-            .expect("write");
+        std::fs::write(
+            &show_scenario,
+            "name = \"s\"\n[show]\nfile = \"hostile_show.zip\"\n",
+        )
+        .expect("write");
         let zip_in = d.join("hostile_show.zip");
         make(&zip_in);
         assert_refused_input(
             &format!("{kind} as a scenario's show"),
-            swarmshow(&d, &[OsStr::new("run"), show_scenario.as_os_str(), OsStr::new("--out"), out.join("run").as_os_str()]),
+            swarmshow(
+                &d,
+                &[
+                    OsStr::new("run"),
+                    show_scenario.as_os_str(),
+                    OsStr::new("--out"),
+                    out.join("run").as_os_str(),
+                ],
+            ),
             &zip_in,
         );
 
@@ -189,7 +243,15 @@ fn fifos_and_dev_zero_given_as_any_input_are_refused_at_once_naming_the_path() {
         make(&part);
         assert_refused_input(
             &format!("{kind} as a CSV part"),
-            swarmshow(&d, &[OsStr::new("design"), csv_board.as_os_str(), OsStr::new("-o"), zip.as_os_str()]),
+            swarmshow(
+                &d,
+                &[
+                    OsStr::new("design"),
+                    csv_board.as_os_str(),
+                    OsStr::new("-o"),
+                    zip.as_os_str(),
+                ],
+            ),
             &part,
         );
 
@@ -197,7 +259,8 @@ fn fifos_and_dev_zero_given_as_any_input_are_refused_at_once_naming_the_path() {
         let cases: [(&str, &[&str]); 5] = [
             ("log.bin", &["analyze", "export --format csv", "view"]),
             ("plan.bin", &["analyze", "replay", "view"]),
-            ("summary.json", &["analyze", "replay", "view"]),
+            // (The view of a run without a show takes its events from the log.)
+            ("summary.json", &["analyze", "replay"]),
             ("scenario.toml", &["replay", "view"]),
             ("losses.toml", &["replay"]),
         ];
@@ -236,7 +299,10 @@ fn fifos_and_dev_zero_given_as_any_input_are_refused_at_once_naming_the_path() {
 /// and `input`, and leave every file under `dir` as it was.
 fn assert_refused_output(dir: &Path, args: &[&OsStr], output: &Path, input: &Path) {
     let before = snapshot(dir);
-    let shown: Vec<String> = args.iter().map(|a| a.to_string_lossy().into_owned()).collect();
+    let shown: Vec<String> = args
+        .iter()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect();
     let what = shown.join(" ");
     let (code, err) = swarmshow(dir, args);
     assert_eq!(code, Some(2), "{what}: {err}");
@@ -265,8 +331,11 @@ fn no_command_writes_over_its_inputs_and_replay_never_writes_into_its_run() {
     let run = tiny_run(&base, "run");
     let scenario = base.join("run.toml");
     let zip = base.join("w.zip");
-    std::fs::copy(common::repo().join("tests/fixtures/skybrush/skybrush_3drones.zip"), &zip)
-        .expect("copy the zip");
+    std::fs::copy(
+        common::repo().join("tests/fixtures/skybrush/skybrush_3drones.zip"),
+        &zip,
+    )
+    .expect("copy the zip");
     let board = base.join("b.toml");
     std::fs::copy(common::repo().join("config/shows/small.toml"), &board).expect("copy");
     let csv_dir = base.join("csv");
@@ -290,55 +359,203 @@ fn no_command_writes_over_its_inputs_and_replay_never_writes_into_its_run() {
     let sub = run.join("sub");
     let cases: Vec<(Vec<&OsStr>, &Path, &Path)> = vec![
         // check --json over the show it checks, and over a run's summary.
-        (vec![os("check"), zip.as_os_str(), os("--json"), zip.as_os_str()], &zip, &zip),
-        (vec![os("check"), board.as_os_str(), os("--json"), board.as_os_str()], &board, &board),
+        (
+            vec![os("check"), zip.as_os_str(), os("--json"), zip.as_os_str()],
+            &zip,
+            &zip,
+        ),
+        (
+            vec![
+                os("check"),
+                board.as_os_str(),
+                os("--json"),
+                board.as_os_str(),
+            ],
+            &board,
+            &board,
+        ),
         // design -o / --json over the storyboard, its CSV part, its aliases.
-        (vec![os("design"), board.as_os_str(), os("-o"), board.as_os_str()], &board, &board),
-        (vec![os("design"), board.as_os_str(), os("--json"), board.as_os_str()], &board, &board),
-        (vec![os("design"), csv_board.as_os_str(), os("-o"), part.as_os_str()], &part, &part),
-        (vec![os("design"), board.as_os_str(), os("-o"), symlink.as_os_str()], &symlink, &board),
-        (vec![os("design"), board.as_os_str(), os("-o"), hardlink.as_os_str()], &hardlink, &board),
+        (
+            vec![os("design"), board.as_os_str(), os("-o"), board.as_os_str()],
+            &board,
+            &board,
+        ),
+        (
+            vec![
+                os("design"),
+                board.as_os_str(),
+                os("--json"),
+                board.as_os_str(),
+            ],
+            &board,
+            &board,
+        ),
+        (
+            vec![
+                os("design"),
+                csv_board.as_os_str(),
+                os("-o"),
+                part.as_os_str(),
+            ],
+            &part,
+            &part,
+        ),
+        (
+            vec![
+                os("design"),
+                board.as_os_str(),
+                os("-o"),
+                symlink.as_os_str(),
+            ],
+            &symlink,
+            &board,
+        ),
+        (
+            vec![
+                os("design"),
+                board.as_os_str(),
+                os("-o"),
+                hardlink.as_os_str(),
+            ],
+            &hardlink,
+            &board,
+        ),
         // export over the run's own files, in every format, also through a symlink.
         (
-            vec![os("export"), run.as_os_str(), os("--format"), os("parquet"), os("-o"), summary.as_os_str()],
+            vec![
+                os("export"),
+                run.as_os_str(),
+                os("--format"),
+                os("parquet"),
+                os("-o"),
+                summary.as_os_str(),
+            ],
             &summary,
             &summary,
         ),
         (
-            vec![os("export"), run.as_os_str(), os("--format"), os("csv"), os("-o"), log.as_os_str()],
+            vec![
+                os("export"),
+                run.as_os_str(),
+                os("--format"),
+                os("csv"),
+                os("-o"),
+                log.as_os_str(),
+            ],
             &log,
             &log,
         ),
         (
-            vec![os("export"), run.as_os_str(), os("-o"), run_scenario.as_os_str()],
+            vec![
+                os("export"),
+                run.as_os_str(),
+                os("-o"),
+                run_scenario.as_os_str(),
+            ],
             &run_scenario,
             &run_scenario,
         ),
         (
-            vec![os("export"), run.as_os_str(), os("--format"), os("csv"), os("-o"), alias_summary.as_os_str()],
+            vec![
+                os("export"),
+                run.as_os_str(),
+                os("--format"),
+                os("csv"),
+                os("-o"),
+                alias_summary.as_os_str(),
+            ],
             &alias_summary,
             &summary,
         ),
         // replay into the run it replays, or a directory inside it.
-        (vec![os("replay"), run.as_os_str(), os("-o"), run.as_os_str()], &run, &run),
-        (vec![os("replay"), run.as_os_str(), os("-o"), sub.as_os_str()], &sub, &run),
-        // plot and view over the run's files.
-        (vec![os("plot"), run.as_os_str(), os("-o"), run.as_os_str()], &run, &run),
-        (vec![os("view"), run.as_os_str(), os("-o"), summary.as_os_str()], &summary, &summary),
-        (vec![os("view"), board.as_os_str(), os("-o"), board.as_os_str()], &board, &board),
-        // run / launch into the run directory holding the scenario they fly.
-        (vec![os("run"), run_scenario.as_os_str(), os("--out"), run.as_os_str()], &run, &run_scenario),
         (
-            vec![os("launch"), run_scenario.as_os_str(), os("--layout"), os("sequential"), os("--out"), run.as_os_str()],
+            vec![os("replay"), run.as_os_str(), os("-o"), run.as_os_str()],
+            &run,
+            &run,
+        ),
+        (
+            vec![os("replay"), run.as_os_str(), os("-o"), sub.as_os_str()],
+            &sub,
+            &run,
+        ),
+        // plot and view over the run's files.
+        (
+            vec![os("plot"), run.as_os_str(), os("-o"), run.as_os_str()],
+            &run,
+            &run,
+        ),
+        (
+            vec![os("view"), run.as_os_str(), os("-o"), summary.as_os_str()],
+            &summary,
+            &summary,
+        ),
+        (
+            vec![os("view"), board.as_os_str(), os("-o"), board.as_os_str()],
+            &board,
+            &board,
+        ),
+        // run / launch into the run directory holding the scenario they fly.
+        (
+            vec![
+                os("run"),
+                run_scenario.as_os_str(),
+                os("--out"),
+                run.as_os_str(),
+            ],
+            &run,
+            &run_scenario,
+        ),
+        (
+            vec![
+                os("launch"),
+                run_scenario.as_os_str(),
+                os("--layout"),
+                os("sequential"),
+                os("--out"),
+                run.as_os_str(),
+            ],
             &run,
             &run_scenario,
         ),
         // plan, compare and bench over their scenario.
-        (vec![os("plan"), scenario.as_os_str(), os("-o"), scenario.as_os_str()], &scenario, &scenario),
-        (vec![os("compare"), scenario.as_os_str(), os("--json"), scenario.as_os_str()], &scenario, &scenario),
-        (vec![os("compare"), scenario.as_os_str(), os("--out"), base.as_os_str()], &base, &scenario),
         (
-            vec![os("bench"), os("--config"), scenario.as_os_str(), os("--json"), scenario.as_os_str()],
+            vec![
+                os("plan"),
+                scenario.as_os_str(),
+                os("-o"),
+                scenario.as_os_str(),
+            ],
+            &scenario,
+            &scenario,
+        ),
+        (
+            vec![
+                os("compare"),
+                scenario.as_os_str(),
+                os("--json"),
+                scenario.as_os_str(),
+            ],
+            &scenario,
+            &scenario,
+        ),
+        (
+            vec![
+                os("compare"),
+                scenario.as_os_str(),
+                os("--out"),
+                base.as_os_str(),
+            ],
+            &base,
+            &scenario,
+        ),
+        (
+            vec![
+                os("bench"),
+                os("--config"),
+                scenario.as_os_str(),
+                os("--json"),
+                scenario.as_os_str(),
+            ],
             &scenario,
             &scenario,
         ),
@@ -351,7 +568,10 @@ fn no_command_writes_over_its_inputs_and_replay_never_writes_into_its_run() {
     let before = snapshot(&run);
     let (code, err) = swarmshow(&base, &[os("replay"), run.as_os_str()]);
     assert_eq!(code, Some(0), "replay: {err}");
-    assert!(base.join("run-replay-sequential/summary.json").is_file(), "the replay's run");
+    assert!(
+        base.join("run-replay-sequential/summary.json").is_file(),
+        "the replay's run"
+    );
     assert_eq!(snapshot(&run), before, "the replayed run is unchanged");
     let _ = std::fs::remove_dir_all(&base);
 }

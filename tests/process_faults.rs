@@ -57,7 +57,10 @@ fn seed() -> u64 {
 /// CLI says record == replay.
 fn replay(dir: &Path, layout: &str) -> Summary {
     // Beside the run: a replay never writes into the run it replays.
-    let name = dir.file_name().expect("a run directory name").to_string_lossy();
+    let name = dir
+        .file_name()
+        .expect("a run directory name")
+        .to_string_lossy();
     let out = dir.with_file_name(format!("{name}-replay-{layout}"));
     let o = Command::new(swarmshow_exe())
         .arg("replay")

@@ -179,10 +179,7 @@ impl InputError {
     /// The file is there but is not one swarmshow reads: not a regular file, over its
     /// limit, or not text. Bad input, as opposed to a system error opening or reading it.
     pub fn is_refused(&self) -> bool {
-        !matches!(
-            &self.problem,
-            InputProblem::Open(_) | InputProblem::Read(_)
-        )
+        !matches!(&self.problem, InputProblem::Open(_) | InputProblem::Read(_))
     }
 
     /// What is wrong, in words, without the path: "is a FIFO, not a regular file;
@@ -439,7 +436,10 @@ mod tests {
             e.problem(),
             InputProblem::NotRegular(FileKind::CharDevice)
         ));
-        assert!(e.to_string().contains("is a character device, not a regular file"));
+        assert!(
+            e.to_string()
+                .contains("is a character device, not a regular file")
+        );
         assert_eq!(e.kind(), io::ErrorKind::InvalidInput);
         std::fs::remove_dir_all(&d).unwrap();
     }
@@ -450,7 +450,11 @@ mod tests {
         let e = read_input_to_string(&d, SMALL).unwrap_err();
         assert!(e.is_refused());
         assert_eq!(e.kind(), io::ErrorKind::IsADirectory);
-        assert!(e.to_string().ends_with("is a directory, not a regular file; swarmshow reads only regular files"));
+        assert!(
+            e.to_string().ends_with(
+                "is a directory, not a regular file; swarmshow reads only regular files"
+            )
+        );
         std::fs::remove_dir_all(&d).unwrap();
     }
 
@@ -463,7 +467,10 @@ mod tests {
         assert_eq!(e.kind(), io::ErrorKind::FileTooLarge);
         assert_eq!(
             e.to_string(),
-            format!("{}: larger than the 64 bytes limit for a test file", p.display())
+            format!(
+                "{}: larger than the 64 bytes limit for a test file",
+                p.display()
+            )
         );
         let csv = InputLimit::new(64 << 20, "a CSV part");
         assert_eq!(csv.to_string(), "the 64 MiB limit for a CSV part");
@@ -507,7 +514,10 @@ mod tests {
         std::fs::write(&p, b"ab\xffcd").unwrap();
         let e = read_input_to_string(&p, SMALL).unwrap_err();
         assert!(e.is_refused());
-        assert!(e.to_string().ends_with("not UTF-8 text (the first bad byte is at offset 2)"));
+        assert!(
+            e.to_string()
+                .ends_with("not UTF-8 text (the first bad byte is at offset 2)")
+        );
         std::fs::remove_dir_all(&d).unwrap();
     }
 

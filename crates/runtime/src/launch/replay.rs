@@ -53,9 +53,13 @@ pub fn default_out(run_dir: &Path, layout: Layout) -> PathBuf {
     let dir = match run_dir.file_name() {
         Some(_) => run_dir.to_path_buf(),
         // `.` or `..`: name the directory itself.
-        None => run_dir.canonicalize().unwrap_or_else(|_| run_dir.to_path_buf()),
+        None => run_dir
+            .canonicalize()
+            .unwrap_or_else(|_| run_dir.to_path_buf()),
     };
-    let name = dir.file_name().map_or("run".into(), |n| n.to_string_lossy().into_owned());
+    let name = dir
+        .file_name()
+        .map_or("run".into(), |n| n.to_string_lossy().into_owned());
     dir.with_file_name(format!("{name}-replay-{}", layout.name()))
 }
 

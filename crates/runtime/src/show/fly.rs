@@ -58,7 +58,8 @@ impl ShowFile for ShowFlight {
             path: shown.clone(),
             message,
         };
-        let bytes = swarmshow_files::read_input(path, SHOW_FILE_LIMIT).map_err(|e| bad(e.reason()))?;
+        let bytes =
+            swarmshow_files::read_input(path, SHOW_FILE_LIMIT).map_err(|e| bad(e.reason()))?;
         ShowFlight::from_bytes(&bytes).map_err(bad)
     }
 }
