@@ -66,8 +66,11 @@ fn dev_zero(path: &Path) {
     std::os::unix::fs::symlink("/dev/zero", path).expect("symlink to /dev/zero");
 }
 
+/// Turns a path into one hostile kind of input.
+type MakeHostile = fn(&Path);
+
 /// The two hostile kinds of input, by name.
-const HOSTILE: [(&str, fn(&Path)); 2] = [("a FIFO", fifo), ("a /dev/zero symlink", dev_zero)];
+const HOSTILE: [(&str, MakeHostile); 2] = [("a FIFO", fifo), ("a /dev/zero symlink", dev_zero)];
 
 /// Assert a refusal of a hostile input: exit 2, the path named, said not to be a
 /// regular file.
