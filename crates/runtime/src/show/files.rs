@@ -99,7 +99,8 @@ pub fn design_file(
 const STORYBOARD_LIMIT: swarmshow_files::InputLimit =
     swarmshow_files::InputLimit::new(storyboard::MAX_FILE_BYTES, "a storyboard");
 
-/// Read and validate a storyboard file: a regular file within [`STORYBOARD_LIMIT`].
+/// Read and validate a storyboard file: a regular file within 16 MiB
+/// ([`storyboard::MAX_FILE_BYTES`]).
 pub fn load_storyboard(path: &Path) -> Result<Storyboard, StoryboardError> {
     let origin = path.display().to_string();
     let text = swarmshow_files::read_input_to_string(path, STORYBOARD_LIMIT).map_err(|e| {
