@@ -126,6 +126,37 @@ fn tiny_run(dir: &Path, name: &str) -> PathBuf {
     run
 }
 
+/// Fly a two-drone show of one formation into `dir/name`: a show run directory, with
+/// its `show.bin`.
+fn tiny_show_run(dir: &Path, name: &str) -> PathBuf {
+    std::fs::write(
+        dir.join("tinyshow.toml"),
+        "name = \"tinyshow\"\n[home]\nrows = 1\ncols = 2\nspacing_m = 6.0\n[[steps]]\n\
+         kind = \"formation\"\nname = \"line\"\nhold_s = 1.0\n[[steps.parts]]\nshape = \"grid\"\n\
+         rows = 1\ncols = 2\nspacing_m = 6.0\ncenter = [0.0, 0.0, 6.0]\n",
+    )
+    .expect("write the storyboard");
+    let scenario = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &scenario,
+        "name = \"tinyshow_run\"\n[show]\nfile = \"tinyshow.toml\"\n[simulation]\nlog_every = 25\n",
+    )
+    .expect("write the scenario");
+    let run = dir.join(name);
+    let (code, err) = swarmshow(
+        dir,
+        &[
+            OsStr::new("run"),
+            scenario.as_os_str(),
+            OsStr::new("--out"),
+            run.as_os_str(),
+        ],
+    );
+    assert!(matches!(code, Some(0 | 4)), "the tiny show run: {err}");
+    assert!(run.join("show.bin").is_file(), "the show run has show.bin");
+    run
+}
+
 /// Copy the files of the run directory `from` into `to`.
 fn copy_run(from: &Path, to: &Path) {
     let _ = std::fs::remove_dir_all(to);
@@ -160,6 +191,7 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 fn fifos_and_dev_zero_given_as_any_input_are_refused_at_once_naming_the_path() {
     let base = common::scratch(&common::run_id("hostilein"));
     let good_run = tiny_run(&base, "good");
+    let show_run = tiny_show_run(&base, "show");
     for (kind, make) in HOSTILE {
         let d = base.join(kind.replace(['/', ' '], "_"));
         std::fs::create_dir_all(&d).expect("mkdir");
@@ -259,17 +291,27 @@ fn fifos_and_dev_zero_given_as_any_input_are_refused_at_once_naming_the_path() {
         );
 
         // Each file of a run directory, under each command that reads it.
-        let cases: [(&str, &[&str]); 5] = [
-            ("log.bin", &["analyze", "export --format csv", "view"]),
-            ("plan.bin", &["analyze", "replay", "view"]),
+        let cases: [(&Path, &str, &[&str]); 7] = [
+            (
+                &good_run,
+                "log.bin",
+                &["analyze", "export --format csv", "view"],
+            ),
+            (&good_run, "plan.bin", &["analyze", "replay", "view"]),
             // (The view of a run without a show takes its events from the log.)
-            ("summary.json", &["analyze", "replay"]),
-            ("scenario.toml", &["replay", "view"]),
-            ("losses.toml", &["replay"]),
+            (&good_run, "summary.json", &["analyze", "replay"]),
+            (&good_run, "scenario.toml", &["replay", "view"]),
+            (&good_run, "losses.toml", &["replay"]),
+            (
+                &show_run,
+                "show.bin",
+                &["check", "replay", "analyze", "view", "export"],
+            ),
+            (&show_run, "summary.json", &["view"]),
         ];
-        for (file, commands) in cases {
-            let run = d.join(format!("run-{}", file.replace('.', "_")));
-            copy_run(&good_run, &run);
+        for (k, (source, file, commands)) in cases.into_iter().enumerate() {
+            let run = d.join(format!("run-{k}"));
+            copy_run(source, &run);
             let hostile = run.join(file);
             make(&hostile);
             for command in commands {
@@ -285,6 +327,7 @@ fn fifos_and_dev_zero_given_as_any_input_are_refused_at_once_naming_the_path() {
                     "replay" => args.extend([OsStr::new("-o"), replay_out.as_os_str()]),
                     "view" => args.extend([OsStr::new("-o"), view_out.as_os_str()]),
                     "export --format csv" => args.extend([OsStr::new("-o"), csv_out.as_os_str()]),
+                    "export" => args.extend([OsStr::new("-o"), zip.as_os_str()]),
                     _ => {}
                 }
                 assert_refused_input(

@@ -101,7 +101,9 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport> {
     let losses = Losses::load(&recorded.losses())?;
     let scenario = Scenario::load(&recorded.scenario())?;
     // The show a show run flew is in its run directory, not beside its scenario.
-    let show = recorded.show_of(&scenario)?;
+    let show = recorded
+        .show_of(&scenario)
+        .map_err(|e| invalid("RUN_DIR", e.to_string()))?;
     let n = scenario.n();
     if let Some(f) = losses
         .faults
