@@ -17,7 +17,7 @@ use swarmshow::compare::compare;
 use swarmshow::config::{Scenario, ValidScenario};
 use swarmshow::control::Strategy;
 use swarmshow::files::PlanFile;
-use swarmshow::log::{LogFrame, LogHeader, Record, Recorder, RunLog};
+use swarmshow::log::{LogFrame, LogHeader, LogOrigin, Record, Recorder, RunLog};
 use swarmshow::msg::Command;
 use swarmshow::planning::{PathSample, Plan, make_plan};
 
@@ -134,6 +134,7 @@ fn header(s: &ValidScenario, ticks: u64) -> LogHeader {
         log_every: LOG_EVERY,
         layout: "sequential".into(),
         software_version: "test".into(),
+        origin: LogOrigin::default(),
     }
 }
 
@@ -422,16 +423,19 @@ fn log_that_does_not_fit_its_scenario_is_refused() {
     assert!(RunData::new(Path::new("x"), s.into_inner(), p, empty, None).is_err());
 }
 
-/// Write a constructed flight as a run directory (log.bin, plan.bin).
+/// Write a constructed flight as a run directory (scenario.toml, plan.bin, then
+/// log.bin bound to them).
 fn write_run(dir: &Path, s: &ValidScenario, plan: &Plan, log: &RunLog) {
     std::fs::create_dir_all(dir).unwrap();
     plan.save(dir.join("plan.bin")).unwrap();
-    let mut r = Recorder::create(&dir.join("log.bin"), log.header.clone()).unwrap();
+    std::fs::write(dir.join("scenario.toml"), s.to_toml()).unwrap();
+    let mut header = log.header.clone();
+    header.origin = LogOrigin::of_run_dir(dir).unwrap();
+    let mut r = Recorder::create(&dir.join("log.bin"), header).unwrap();
     for f in &log.frames {
         r.write(&Record::Frame(f.clone())).unwrap();
     }
     r.finish(log.ticks, log.hash).unwrap();
-    std::fs::write(dir.join("scenario.toml"), s.to_toml()).unwrap();
 }
 
 #[test]

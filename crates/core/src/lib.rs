@@ -22,10 +22,12 @@
 //!   colours, assignment, transitions, the safety check;
 //! - [`metrics`], [`hash`], [`events`]: what a flight measures online, its state hash,
 //!   and the events it reports;
+//! - [`codec`]: bincode's decode and encode errors in words, for every file message;
 //! - leaves: [`geometry`] (obstacles, airspace), [`validation`] (the error naming a
 //!   field and its range), [`workers`] (the threads a caller hands the core: its own,
 //!   or a pool it built).
 
+pub mod codec;
 pub mod control;
 pub mod dynamics;
 pub mod events;

@@ -36,7 +36,7 @@ impl Plan {
             bincode::serde::encode_to_vec(self, bincode::config::standard()).map_err(|e| {
                 PlanError::Format {
                     path: PathBuf::from("<plan>"),
-                    reason: format!("cannot encode: {e}"),
+                    reason: format!("cannot encode: {}", crate::codec::describe_encode(&e)),
                 }
             })?;
         let mut out = Vec::with_capacity(12 + payload.len());
@@ -67,7 +67,7 @@ impl Plan {
                 &bytes[12..],
                 bincode::config::standard().with_limit::<{ 1 << 30 }>(),
             )
-                .map_err(|e| bad(format!("damaged plan: {e}")))?;
+                .map_err(|e| bad(format!("damaged plan: {}", crate::codec::describe_decode(&e))))?;
         if used != bytes.len() - 12 {
             return Err(bad(format!(
                 "{} trailing bytes after the plan",

@@ -238,7 +238,7 @@ impl ShowFlight {
         let mut bytes = MAGIC.to_vec();
         bytes.extend_from_slice(&VERSION.to_le_bytes());
         let body = bincode::serde::encode_to_vec(self, bincode::config::standard())
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| crate::codec::describe_encode(&e))?;
         bytes.extend_from_slice(&body);
         Ok(bytes)
     }
@@ -262,7 +262,7 @@ impl ShowFlight {
         let config = bincode::config::standard().with_limit::<{ 1 << 32 }>();
         let (flight, _): (ShowFlight, usize) =
             bincode::serde::decode_from_slice(&bytes[12..], config)
-                .map_err(|e| format!("cannot decode: {e}"))?;
+                .map_err(|e| format!("cannot decode: {}", crate::codec::describe_decode(&e)))?;
         let n = flight.tracks.len();
         if n == 0 || flight.names.len() != n || flight.colours.len() != n {
             return Err("drones, names and colours differ in number".into());

@@ -65,6 +65,29 @@ impl ReplayReport {
     }
 }
 
+/// Refuse a recorded run whose `log.bin` is damaged, belongs to another run (its header
+/// does not match the directory's scenario, plan and show) or ends with another hash
+/// than `summary.json`'s: what would be replayed is not what was recorded.
+fn check_log(recorded: &RunDir, summary_hash: &str) -> Result<()> {
+    let bad = |e: crate::log::LogError| invalid("RUN_DIR", e.to_string());
+    let (_, hash) = crate::log::LogReader::open_run(&recorded.dir)
+        .and_then(crate::log::LogReader::verify)
+        .map_err(bad)?;
+    let logged = crate::log::StateHash::hex(hash);
+    if logged != summary_hash {
+        return Err(invalid(
+            "RUN_DIR",
+            format!(
+                "{}: its end record holds the state hash {logged}, {} says {summary_hash}: \
+                 the log and the summary are of different runs",
+                recorded.log().display(),
+                recorded.summary().display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Fly `opts.run_dir` again with its unscheduled losses as scheduled crashes.
 pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport> {
     let recorded = RunDir {
@@ -84,8 +107,11 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport> {
     })?;
     let losses = Losses::load(&recorded.losses())?;
     let scenario = Scenario::load(&recorded.scenario())?;
-    // The show a show run flew is in its run directory, not beside its scenario.
-    let show = recorded.show_of(&scenario)?;
+    // The show a show run flew is in its run directory, not beside its scenario. A
+    // show.bin that does not read is a damaged file of the run: bad input.
+    let show = recorded
+        .show_of(&scenario)
+        .map_err(|e| invalid("RUN_DIR", e.to_string()))?;
     let n = scenario.n();
     if let Some(f) = losses
         .faults
@@ -103,7 +129,11 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport> {
             s.faults.extend(losses.faults.iter().cloned());
         })
         .map_err(|e| invalid("losses.toml", e.to_string()))?;
-    let plan = Plan::load(recorded.plan())?;
+    let plan = Plan::load(recorded.plan()).map_err(|e| match e {
+        e @ swarmshow_core::planning::PlanError::Format { .. } => invalid("RUN_DIR", e.to_string()),
+        e => e.into(),
+    })?;
+    check_log(&recorded, &summary.hash)?;
     let mut o = LaunchOptions::new(scenario);
     o.layout = opts.layout;
     o.plan = Some(plan);

@@ -1,14 +1,20 @@
 //! The run log, its readers (whole, or one record at a time) and the streaming state
 //! hash (docs/design.md §5, §8).
 //!
-//! A log file is a magic string and format version, then a sequence of bincode
-//! [`Record`]s: one [`LogHeader`], a [`LogFrame`] every `log_every` ticks, an [`Event`]
+//! A log file is a magic string and format version, then a sequence of records, each
+//! framed as its length (u32 LE), the CRC-32 of that length and the payload (u32 LE),
+//! and the payload: one bincode [`Record`]. The records are one [`LogHeader`] (which
+//! binds the log to the `scenario.toml`, `plan.bin` and `show.bin` beside it by their
+//! content hashes, [`LogOrigin`]), a [`LogFrame`] every `log_every` ticks, an [`Event`]
 //! whenever something happens, and a final [`Record::End`] carrying the hash over every
-//! tick. Everything that knows the byte format lives in this module, so the format
-//! (bincode 2 is frozen upstream) can change in one place.
+//! tick. A reader refuses a record whose checksum, length or encoding is wrong, naming
+//! it and its byte offset; [`LogReader::open_run`] and [`RunLog::read_run`] also refuse
+//! a log whose header does not match the files of its run directory. Everything that
+//! knows the byte format lives in this module, so the format (bincode 2 is frozen
+//! upstream) can change in one place.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Read, Write};
+use std::io::{BufRead, BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -16,12 +22,17 @@ use serde::{Deserialize, Serialize};
 pub use swarmshow_core::hash::StateHash;
 
 use crate::files::AtomicFile;
+use swarmshow_core::codec::{describe_decode, describe_encode};
 use swarmshow_core::msg::{Command, StateVector};
 
 /// First bytes of every log file.
 pub const LOG_MAGIC: &[u8; 8] = b"SWSHLOG\0";
-/// Version of the record layout; bumped on any change of [`Record`].
-pub const LOG_FORMAT_VERSION: u32 = 2;
+/// Version of the record layout; bumped on any change of [`Record`] or its framing
+/// (3: records framed with their length and CRC-32, the header's [`LogOrigin`]).
+pub const LOG_FORMAT_VERSION: u32 = 3;
+
+/// Bytes in front of every record's payload: its length and its CRC-32 (u32 LE each).
+pub const RECORD_PREFIX_BYTES: u64 = 8;
 
 /// Why a log could not be written or read.
 #[derive(Debug, thiserror::Error)]
@@ -42,7 +53,7 @@ pub enum LogError {
         /// The encoder's message.
         message: String,
     },
-    /// Not a swarmshow log, a newer format, or damaged.
+    /// Not a swarmshow log, or of another format version.
     #[error("{path}: {message}")]
     Format {
         /// The file.
@@ -50,12 +61,62 @@ pub enum LogError {
         /// What is wrong.
         message: String,
     },
+    /// A record is damaged: its checksum, its length or its encoding is wrong, or the
+    /// file ends inside it or before the end record.
+    #[error(
+        "{path}: record {record} at byte {offset}{}: {message}; the log is damaged",
+        place(*.after)
+    )]
+    Damaged {
+        /// The file.
+        path: String,
+        /// Index of the record (0 is the header).
+        record: u64,
+        /// Byte offset of the record's start in the file.
+        offset: u64,
+        /// The last frame read before it: its index among the frames and its tick.
+        after: Option<(u64, u64)>,
+        /// What is wrong.
+        message: String,
+    },
+    /// The log belongs to another run: its header's content hash of `file` differs
+    /// from the file of that name in the run directory.
+    #[error("{path}: not the log of this run directory: {message}")]
+    Foreign {
+        /// The log.
+        path: String,
+        /// `scenario.toml`, `plan.bin` or `show.bin`.
+        file: String,
+        /// What differs.
+        message: String,
+    },
+}
+
+fn place(after: Option<(u64, u64)>) -> String {
+    match after {
+        None => String::new(),
+        Some((frame, tick)) => format!(" (after frame {frame}, of tick {tick})"),
+    }
+}
+
+impl LogError {
+    /// Whether the log itself is at fault (damaged, foreign, not a log: exit status
+    /// 2) rather than the machine (a read or write that failed).
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            LogError::Io { reason, .. } => reason.kind() == std::io::ErrorKind::NotFound,
+            LogError::Encode { .. } => false,
+            LogError::Format { .. } | LogError::Damaged { .. } | LogError::Foreign { .. } => {
+                true
+            }
+        }
+    }
 }
 
 pub use swarmshow_core::events::{Event, EventKind};
 
 /// What the log says about the run that produced it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct LogHeader {
     /// The scenario as TOML, exactly as flown.
     pub scenario_toml: String,
@@ -73,6 +134,99 @@ pub struct LogHeader {
     pub layout: String,
     /// swarmshow version that wrote the log.
     pub software_version: String,
+    /// The files beside the log when it was written, by content hash.
+    pub origin: LogOrigin,
+}
+
+/// The run directory a log was written into: the content hash (FNV-1a, 64 bits) of
+/// each of its `scenario.toml`, `plan.bin` and `show.bin` when the log was started,
+/// `None` for a file that was not there. A log copied into another run directory, or
+/// a file of the directory changed after the flight, no longer matches.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LogOrigin {
+    /// Content hash of `scenario.toml`.
+    pub scenario_toml: Option<u64>,
+    /// Content hash of `plan.bin`.
+    pub plan_bin: Option<u64>,
+    /// Content hash of `show.bin` (a show run).
+    pub show_bin: Option<u64>,
+}
+
+/// The files of a run directory a log is bound to, as [`LogOrigin`] names them.
+pub const ORIGIN_FILES: [&str; 3] = ["scenario.toml", "plan.bin", "show.bin"];
+
+impl LogOrigin {
+    /// The content hashes of the files of run directory `dir` now.
+    pub fn of_run_dir(dir: &Path) -> Result<Self, LogError> {
+        let [scenario_toml, plan_bin, show_bin] =
+            ORIGIN_FILES.map(|name| content_hash(&dir.join(name)));
+        Ok(Self {
+            scenario_toml: scenario_toml?,
+            plan_bin: plan_bin?,
+            show_bin: show_bin?,
+        })
+    }
+
+    fn hashes(&self) -> [Option<u64>; 3] {
+        [self.scenario_toml, self.plan_bin, self.show_bin]
+    }
+
+    /// Refuse, naming the first file that differs, a run directory `dir` whose files
+    /// are not those this origin records; `log` names the log in the error.
+    pub fn check(&self, dir: &Path, log: &Path) -> Result<(), LogError> {
+        let now = Self::of_run_dir(dir)?;
+        for ((name, was), is) in ORIGIN_FILES.iter().zip(self.hashes()).zip(now.hashes()) {
+            let message = match (was, is) {
+                (Some(a), Some(b)) if a != b => format!(
+                    "its {name} differs from the one the log was written beside (content \
+                     hash {b:016x}, the log's header says {a:016x}): the log comes from \
+                     another run, or {name} was changed or damaged after the flight"
+                ),
+                (Some(a), None) => format!(
+                    "{name} is missing; the log was written beside one (content hash {a:016x})"
+                ),
+                (None, Some(_)) => {
+                    format!("{name} is here, but the log was written without one")
+                }
+                _ => continue,
+            };
+            return Err(LogError::Foreign {
+                path: log.display().to_string(),
+                file: name.to_string(),
+                message,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// FNV-1a (64 bits) of the bytes of the file at `path`, `None` when there is none.
+fn content_hash(path: &Path) -> Result<Option<u64>, LogError> {
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(io(path)(e)),
+    };
+    if !meta.is_file() {
+        return Err(LogError::Format {
+            path: path.display().to_string(),
+            message: "not a regular file".into(),
+        });
+    }
+    let mut input = File::open(path).map_err(io(path))?;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let got = match input.read(&mut buf) {
+            Ok(0) => return Ok(Some(h)),
+            Ok(got) => got,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(io(path)(e)),
+        };
+        for &b in &buf[..got] {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
 }
 
 /// The state of the swarm at one recorded tick, before that tick's physics step.
@@ -109,8 +263,9 @@ impl LogFrame {
         Ok(())
     }
 
-    /// Encoded bytes of one recorded frame of `n` drones (an upper estimate: integers
-    /// are encoded with their widest variable-length form, floats are 8 bytes).
+    /// Bytes of one recorded frame of `n` drones in the file, its length and checksum
+    /// included (an upper estimate: integers are encoded with their widest
+    /// variable-length form, floats are 8 bytes).
     pub fn encoded_bytes(n: usize) -> u64 {
         let size = |drones: usize| {
             let wide = Command {
@@ -133,7 +288,7 @@ impl LogFrame {
         };
         let (one, two) = (size(1), size(2));
         let per_drone = two.saturating_sub(one);
-        one.saturating_sub(per_drone) + per_drone * n as u64
+        RECORD_PREFIX_BYTES + one.saturating_sub(per_drone) + per_drone * n as u64
     }
 }
 
@@ -171,6 +326,8 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> LogError + '_ {
 pub struct Recorder {
     partial: PathBuf,
     out: BufWriter<AtomicFile>,
+    /// The record being framed, kept to reuse its allocation.
+    payload: Vec<u8>,
 }
 
 impl Recorder {
@@ -185,19 +342,41 @@ impl Recorder {
         out.write_all(LOG_MAGIC).map_err(io(&partial))?;
         out.write_all(&LOG_FORMAT_VERSION.to_le_bytes())
             .map_err(io(&partial))?;
-        let mut r = Self { partial, out };
+        let mut r = Self {
+            partial,
+            out,
+            payload: Vec::new(),
+        };
         r.write(&Record::Header(header))?;
         Ok(r)
     }
 
-    /// Append one record.
+    /// Append one record: its length, its CRC-32, then its bincode payload.
     pub fn write(&mut self, record: &Record) -> Result<(), LogError> {
-        bincode::serde::encode_into_std_write(record, &mut self.out, bincode::config::standard())
-            .map(|_| ())
-            .map_err(|e| LogError::Encode {
-                path: self.partial.display().to_string(),
-                message: e.to_string(),
-            })
+        let encode = |message: String| LogError::Encode {
+            path: self.partial.display().to_string(),
+            message,
+        };
+        self.payload.clear();
+        bincode::serde::encode_into_std_write(
+            record,
+            &mut self.payload,
+            bincode::config::standard(),
+        )
+        .map_err(|e| encode(describe_encode(&e)))?;
+        if self.payload.len() > RECORD_LIMIT {
+            return Err(encode(format!(
+                "a record of {} bytes; allowed at most {RECORD_LIMIT}",
+                self.payload.len()
+            )));
+        }
+        let len = (self.payload.len() as u32).to_le_bytes();
+        let crc = record_crc(len, &self.payload).to_le_bytes();
+        let out = &mut self.out;
+        out.write_all(&len)
+            .and_then(|()| out.write_all(&crc))
+            .and_then(|()| out.write_all(&self.payload))
+            .map_err(io(&self.partial))
     }
 
     /// Write the end record, flush, and move the file to its final name.
@@ -213,6 +392,15 @@ impl Recorder {
 
 /// Where a log is written until it is complete.
 pub use crate::files::partial_path;
+
+/// The CRC-32 (IEEE) of a record: over its length bytes, then its payload, so a
+/// damaged length is caught as surely as a damaged payload.
+fn record_crc(len: [u8; 4], payload: &[u8]) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    h.update(&len);
+    h.update(payload);
+    h.finalize()
+}
 
 /// A whole log read back.
 #[derive(Debug, Clone, PartialEq)]
@@ -230,9 +418,20 @@ pub struct RunLog {
 }
 
 impl RunLog {
-    /// Read a complete log; a truncated or damaged file is an error.
+    /// Read the complete log of run directory `dir` (its `log.bin`), refusing a damaged
+    /// log and one whose header does not match the directory's files
+    /// ([`LogOrigin::check`]). Every reader of a run directory reads it this way.
+    pub fn read_run(dir: &Path) -> Result<Self, LogError> {
+        Self::collect(LogReader::open_run(dir)?)
+    }
+
+    /// Read a complete log file; a truncated or damaged file is an error. The log is
+    /// not checked against the files beside it ([`RunLog::read_run`] does that).
     pub fn read(path: &Path) -> Result<Self, LogError> {
-        let mut reader = LogReader::open(path)?;
+        Self::collect(LogReader::open(path)?)
+    }
+
+    fn collect(mut reader: LogReader) -> Result<Self, LogError> {
         let mut frames = Vec::new();
         let mut events = Vec::new();
         loop {
@@ -277,11 +476,31 @@ pub struct LogReader {
     input: BufReader<File>,
     header: LogHeader,
     ended: bool,
+    /// Index and byte offset of the next record.
+    record: u64,
+    offset: u64,
+    /// Frames read so far, and the tick of the last one.
+    frames: u64,
+    last_tick: Option<u64>,
+    /// The payload being read, kept to reuse its allocation.
+    payload: Vec<u8>,
 }
 
 impl LogReader {
+    /// Open the log of run directory `dir` (its `log.bin`) and check its header
+    /// against the directory's `scenario.toml`, `plan.bin` and `show.bin`
+    /// ([`LogOrigin::check`]): a log copied from another run is refused naming the file
+    /// that differs.
+    pub fn open_run(dir: &Path) -> Result<Self, LogError> {
+        let path = dir.join("log.bin");
+        let reader = Self::open(&path)?;
+        reader.header.origin.check(dir, &path)?;
+        Ok(reader)
+    }
+
     /// Open a log and read its magic, format version and header; a file that is not a
-    /// swarmshow log, or one of another format version, is an error naming both.
+    /// swarmshow log, or one of another format version, is an error naming both. The
+    /// header is not checked against the files beside the log ([`Self::open_run`]).
     pub fn open(path: &Path) -> Result<Self, LogError> {
         let shown = path.display().to_string();
         let format = |message: String| LogError::Format {
@@ -303,20 +522,31 @@ impl LogReader {
             .map_err(|_| format("too short for a log".into()))?;
         let version = u32::from_le_bytes(version);
         if version != LOG_FORMAT_VERSION {
+            let hint = if version < LOG_FORMAT_VERSION {
+                " (an older swarmshow wrote it; fly the run again to get a log this build reads)"
+            } else {
+                ""
+            };
             return Err(format(format!(
-                "log format {version}; this swarmshow reads format {LOG_FORMAT_VERSION}"
+                "log format {version}; this swarmshow reads format {LOG_FORMAT_VERSION}{hint}"
             )));
         }
-        let header = match decode(&mut input, &shown)? {
+        let mut reader = Self {
+            path: shown.clone(),
+            input,
+            header: LogHeader::default(),
+            ended: false,
+            record: 0,
+            offset: (LOG_MAGIC.len() + 4) as u64,
+            frames: 0,
+            last_tick: None,
+            payload: Vec::new(),
+        };
+        reader.header = match reader.read_record()? {
             Record::Header(h) => h,
             _ => return Err(format("first record is not a header".into())),
         };
-        Ok(Self {
-            path: shown,
-            input,
-            header,
-            ended: false,
-        })
+        Ok(reader)
     }
 
     /// The log's header.
@@ -332,15 +562,117 @@ impl LogReader {
         if self.ended {
             return Err(self.format("read past the end record".into()));
         }
-        match decode(&mut self.input, &self.path)? {
-            Record::Frame(f) => Ok(Entry::Frame(f)),
+        let at = (self.record, self.offset);
+        match self.read_record()? {
+            Record::Frame(f) => {
+                self.frames += 1;
+                self.last_tick = Some(f.tick);
+                Ok(Entry::Frame(f))
+            }
             Record::Event(e) => Ok(Entry::Event(e)),
             Record::End { ticks, hash } => {
                 self.ended = true;
+                let rest = self.input.fill_buf().map_err(io(Path::new(&self.path)))?;
+                if !rest.is_empty() {
+                    return Err(self.damaged(
+                        (self.record, self.offset),
+                        "bytes after the end record".into(),
+                    ));
+                }
                 Ok(Entry::End { ticks, hash })
             }
-            Record::Header(_) => Err(self.format("second header".into())),
+            Record::Header(_) => Err(self.damaged(at, "a second header".into())),
         }
+    }
+
+    /// Read the rest of the log, checking every record, and return its end record's
+    /// ticks and hash: a damaged log is refused without keeping its frames.
+    pub fn verify(mut self) -> Result<(u64, u64), LogError> {
+        loop {
+            if let Entry::End { ticks, hash } = self.next_entry()? {
+                return Ok((ticks, hash));
+            }
+        }
+    }
+
+    /// The error for record `at` (index, byte offset).
+    fn damaged(&self, at: (u64, u64), message: String) -> LogError {
+        LogError::Damaged {
+            path: self.path.clone(),
+            record: at.0,
+            offset: at.1,
+            after: self.last_tick.map(|t| (self.frames - 1, t)),
+            message,
+        }
+    }
+
+    /// The next record: its length and checksum, then its payload, checked and decoded.
+    fn read_record(&mut self) -> Result<Record, LogError> {
+        let at = (self.record, self.offset);
+        let mut prefix = [0u8; RECORD_PREFIX_BYTES as usize];
+        let got = read_up_to(&mut self.input, &mut prefix).map_err(io(Path::new(&self.path)))?;
+        if got == 0 {
+            return Err(self.damaged(
+                at,
+                "the file ends here, before its end record (truncated)".into(),
+            ));
+        }
+        if got < prefix.len() {
+            return Err(self.damaged(
+                at,
+                "the file ends inside the record's length and checksum (truncated)".into(),
+            ));
+        }
+        let len_bytes = [prefix[0], prefix[1], prefix[2], prefix[3]];
+        let len = u32::from_le_bytes(len_bytes);
+        let stored = u32::from_le_bytes([prefix[4], prefix[5], prefix[6], prefix[7]]);
+        // Every record is bounded: a damaged length is an error, never an allocation of
+        // whatever size it claims (the payload grows only as bytes arrive). The largest
+        // real record, a frame of MAX_DRONES drones, is ≈ 30 MB.
+        if len as usize > RECORD_LIMIT {
+            return Err(self.damaged(
+                at,
+                format!("a length of {len} bytes exceeds the limit of {RECORD_LIMIT} bytes"),
+            ));
+        }
+        self.payload.clear();
+        (&mut self.input)
+            .take(u64::from(len))
+            .read_to_end(&mut self.payload)
+            .map_err(io(Path::new(&self.path)))?;
+        if self.payload.len() < len as usize {
+            return Err(self.damaged(
+                at,
+                format!(
+                    "the file ends early (truncated): the record claims {len} bytes, {} are left",
+                    self.payload.len()
+                ),
+            ));
+        }
+        let computed = record_crc(len_bytes, &self.payload);
+        if computed != stored {
+            return Err(self.damaged(
+                at,
+                format!(
+                    "checksum mismatch: the record stores CRC-32 {stored:08x}, its bytes \
+                     give {computed:08x}"
+                ),
+            ));
+        }
+        let config = bincode::config::standard().with_limit::<RECORD_LIMIT>();
+        let (record, used): (Record, usize) =
+            bincode::serde::decode_from_slice(&self.payload, config).map_err(|e| {
+                self.damaged(at, format!("does not decode: {}", describe_decode(&e)))
+            })?;
+        if used != self.payload.len() {
+            return Err(self.damaged(
+                at,
+                format!("{} trailing bytes after the record", self.payload.len() - used),
+            ));
+        }
+        self.record += 1;
+        self.offset += RECORD_PREFIX_BYTES + u64::from(len);
+        Ok(record)
     }
 
     fn format(&self, message: String) -> LogError {
@@ -351,16 +683,18 @@ impl LogReader {
     }
 }
 
-/// The next bincode record of `input` (the log at `path`).
-fn decode(input: &mut BufReader<File>, path: &str) -> Result<Record, LogError> {
-    // Every record is bounded: a damaged length prefix is an error, never an
-    // allocation of whatever size it claims. The largest real record, a frame of
-    // MAX_DRONES drones, is ≈ 30 MB.
-    let config = bincode::config::standard().with_limit::<RECORD_LIMIT>();
-    bincode::serde::decode_from_std_read(input, config).map_err(|e| LogError::Format {
-        path: path.to_string(),
-        message: format!("damaged or truncated: {e}"),
-    })
+/// Fill `buf` from `input` as far as it goes: the bytes read, fewer at the end of file.
+fn read_up_to(input: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match input.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
 }
 
 /// The first recorded tick and drone where two logs' states differ, if any.
@@ -394,6 +728,7 @@ mod tests {
             log_every: 1,
             layout: "sequential".into(),
             software_version: "test".into(),
+            origin: LogOrigin::default(),
         }
     }
 
@@ -474,6 +809,172 @@ mod tests {
                 && text.contains(&format!("reads format {LOG_FORMAT_VERSION}")),
             "{text}"
         );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// A log of three frames and an end record at `path`; the byte offset of each
+    /// record after the header.
+    fn three_frames(path: &Path, h: LogHeader) -> Vec<u64> {
+        let mut r = Recorder::create(path, h).expect("create");
+        for t in 0..3 {
+            r.write(&Record::Frame(frame(t * 10))).expect("frame");
+        }
+        r.finish(30, 5).expect("finish");
+        let bytes = std::fs::read(path).expect("read");
+        let mut at = vec![12u64];
+        while let Some(&o) = at.last() {
+            let o = o as usize;
+            if o >= bytes.len() {
+                at.pop();
+                break;
+            }
+            let len = u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
+            at.push((o + 8 + len as usize) as u64);
+        }
+        assert_eq!(at.len(), 5, "header, three frames, end");
+        at.remove(0);
+        at
+    }
+
+    #[test]
+    fn a_flipped_byte_in_a_record_is_refused_naming_the_record_and_its_offset() {
+        let dir = scratch("flip");
+        let path = dir.join("log.bin");
+        let at = three_frames(&path, header(2));
+        let whole = std::fs::read(&path).expect("read");
+        // Every byte of the second frame (record 2), length and checksum included.
+        for o in at[1]..at[2] {
+            let mut bytes = whole.clone();
+            bytes[o as usize] ^= 0x10;
+            std::fs::write(&path, &bytes).expect("write");
+            let err = RunLog::read(&path).expect_err("a flipped byte must be refused");
+            match &err {
+                LogError::Damaged {
+                    record,
+                    offset,
+                    after,
+                    ..
+                } => {
+                    assert_eq!((*record, *offset, *after), (2, at[1], Some((0, 0))), "{err}");
+                }
+                other => panic!("byte {o}: {other}"),
+            }
+            let text = err.to_string();
+            assert!(
+                text.contains(&format!("record 2 at byte {}", at[1]))
+                    && text.contains("of tick 0")
+                    && text.contains("damaged"),
+                "{text}"
+            );
+            assert!(!text.contains("Error {") && !text.contains("kind:"), "{text}");
+        }
+        // A flipped payload byte is a checksum mismatch, said with both values.
+        let mut bytes = whole.clone();
+        bytes[at[1] as usize + 20] ^= 1;
+        std::fs::write(&path, &bytes).expect("write");
+        let text = RunLog::read(&path).expect_err("damaged").to_string();
+        assert!(text.contains("checksum mismatch"), "{text}");
+        // The streaming reader hands out the frames before the damage, then refuses.
+        let mut reader = LogReader::open(&path).expect("header is whole");
+        assert_eq!(reader.next_entry().expect("frame 0"), Entry::Frame(frame(0)));
+        assert!(matches!(
+            reader.next_entry(),
+            Err(LogError::Damaged { record: 2, .. })
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_log_cut_anywhere_is_refused_as_truncated() {
+        let dir = scratch("truncated");
+        let path = dir.join("log.bin");
+        let at = three_frames(&path, header(2));
+        let whole = std::fs::read(&path).expect("read");
+        for cut in (at[0] as usize..whole.len()).step_by(7) {
+            std::fs::write(&path, &whole[..cut]).expect("cut");
+            let text = RunLog::read(&path).expect_err("cut short").to_string();
+            assert!(text.contains("truncated") && text.contains("record"), "{cut}: {text}");
+        }
+        // Bytes after the end record are damage too.
+        let mut longer = whole.clone();
+        longer.push(0);
+        std::fs::write(&path, &longer).expect("write");
+        let text = RunLog::read(&path).expect_err("trailing bytes").to_string();
+        assert!(text.contains("after the end record"), "{text}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_record_claiming_more_than_the_limit_is_refused_without_allocating_it() {
+        let dir = scratch("limit");
+        let path = dir.join("log.bin");
+        let mut bytes = LOG_MAGIC.to_vec();
+        bytes.extend_from_slice(&LOG_FORMAT_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&u32::MAX.to_le_bytes());
+        bytes.extend_from_slice(&[0; 64]);
+        std::fs::write(&path, &bytes).expect("write");
+        let text = LogReader::open(&path).expect_err("refused").to_string();
+        assert!(
+            text.contains("record 0 at byte 12") && text.contains("exceeds the limit"),
+            "{text}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_version_2_log_gets_the_version_message() {
+        let dir = scratch("v2");
+        let path = dir.join("log.bin");
+        let mut bytes = LOG_MAGIC.to_vec();
+        bytes.extend_from_slice(&2u32.to_le_bytes());
+        // A version-2 header record: bincode straight after the version, no framing.
+        bytes.extend(
+            bincode::serde::encode_to_vec(
+                Record::End { ticks: 1, hash: 2 },
+                bincode::config::standard(),
+            )
+            .expect("encode"),
+        );
+        std::fs::write(&path, &bytes).expect("write");
+        let text = LogReader::open(&path).expect_err("refused").to_string();
+        assert!(
+            text.contains("log format 2") && text.contains("reads format 3"),
+            "{text}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_log_foreign_to_its_run_directory_is_refused_naming_the_file() {
+        let dir = scratch("foreign");
+        std::fs::write(dir.join("scenario.toml"), "name = \"t\"\n").expect("scenario");
+        std::fs::write(dir.join("plan.bin"), b"plan one").expect("plan");
+        let mut h = header(2);
+        h.origin = LogOrigin::of_run_dir(&dir).expect("origin");
+        assert!(h.origin.scenario_toml.is_some() && h.origin.plan_bin.is_some());
+        assert_eq!(h.origin.show_bin, None);
+        three_frames(&dir.join("log.bin"), h);
+        RunLog::read_run(&dir).expect("the log of this directory reads");
+
+        let refused = |file: &str| {
+            let err = RunLog::read_run(&dir).expect_err("foreign");
+            let text = err.to_string();
+            assert!(
+                matches!(&err, LogError::Foreign { file: f, .. } if f == file),
+                "{text}"
+            );
+            assert!(text.contains(file) && text.contains("log.bin"), "{text}");
+            assert!(LogReader::open_run(&dir).is_err());
+            text
+        };
+        std::fs::write(dir.join("plan.bin"), b"plan two").expect("plan");
+        assert!(refused("plan.bin").contains("differs"));
+        std::fs::write(dir.join("plan.bin"), b"plan one").expect("plan");
+        std::fs::write(dir.join("show.bin"), b"a show").expect("show");
+        assert!(refused("show.bin").contains("without one"));
+        std::fs::remove_file(dir.join("show.bin")).expect("show");
+        std::fs::remove_file(dir.join("scenario.toml")).expect("scenario");
+        assert!(refused("scenario.toml").contains("missing"));
         let _ = std::fs::remove_dir_all(&dir);
     }
 

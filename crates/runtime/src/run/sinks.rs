@@ -27,7 +27,7 @@ use swarmshow_transport::Layout;
 
 use super::{Losses, RunDir, RunError, write_atomic};
 use crate::config::{Scenario, ValidScenario};
-use crate::log::{Event, LogFrame, LogHeader, Record, Recorder};
+use crate::log::{Event, LogFrame, LogHeader, LogOrigin, Record, Recorder};
 use crate::summary::{ShowSummary, Summary};
 
 /// What one tick produced, handed to every sink after the drones answered and before
@@ -179,7 +179,8 @@ pub struct LogSink {
 }
 
 impl LogSink {
-    /// Start the log of a flight of `ticks` ticks of `scenario` in `layout` at `path`.
+    /// Start the log of a flight of `ticks` ticks of `scenario` in `layout` at `path`,
+    /// bound to the `scenario.toml`, `plan.bin` and `show.bin` beside it ([`LogOrigin`]).
     pub fn create(
         path: &Path,
         scenario: &ValidScenario,
@@ -196,6 +197,7 @@ impl LogSink {
             log_every: sim.log_every,
             layout: layout.name().to_string(),
             software_version: env!("CARGO_PKG_VERSION").to_string(),
+            origin: LogOrigin::of_run_dir(path.parent().unwrap_or(Path::new(".")))?,
         };
         Ok(Self {
             recorder: Some(Recorder::create(path, header)?),

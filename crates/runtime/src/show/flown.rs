@@ -196,7 +196,7 @@ impl FlownShow {
             ));
         }
         let design = Arc::new(ShowFlight::load(&dir.join("show.bin"))?);
-        let log = RunLog::read(&dir.join("log.bin")).map_err(|e| bad(format!("log.bin: {e}")))?;
+        let log = RunLog::read_run(dir).map_err(|e| bad(format!("log.bin: {e}")))?;
         let n = design.len();
         if log.header.drones as usize != n {
             return Err(bad(format!(

@@ -26,6 +26,15 @@ use swarmshow_runtime::config::{Scenario, v3};
 use swarmshow_runtime::log::{LogFrame, RunLog};
 use swarmshow_runtime::show::fly::{ShowFlight, Takeover};
 
+/// Why a run directory has no `log.bin`, in words.
+fn missing_log(log_path: &Path) -> String {
+    if swarmshow_runtime::log::partial_path(log_path).exists() {
+        "no log.bin in this run directory (only log.bin.partial: the run did not finish)".into()
+    } else {
+        "no log.bin in this run directory (not a run directory, or an empty one)".into()
+    }
+}
+
 /// The plant's own metrics over every tick: its `summary.json`.
 pub type EveryTick = swarmshow_runtime::summary::Summary;
 
@@ -59,7 +68,13 @@ impl RunData {
     /// The scenario is the one stored in the log header, i.e. exactly what was flown.
     pub fn load(run_dir: &Path) -> Result<Self> {
         let log_path = run_dir.join("log.bin");
-        let log = RunLog::read(&log_path)?;
+        if !log_path.exists() {
+            return Err(AnalysisError::Format {
+                path: run_dir.display().to_string(),
+                message: missing_log(&log_path),
+            });
+        }
+        let log = RunLog::read_run(run_dir)?;
         let origin = format!("{} (header)", log_path.display());
         let scenario = Scenario::from_toml(&log.header.scenario_toml, &origin)?;
         let plan = Plan::load(run_dir.join("plan.bin"))?;

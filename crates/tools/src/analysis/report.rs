@@ -94,12 +94,13 @@ impl AnalysisError {
     /// Whether the input is at fault (a damaged or foreign file, an invalid scenario):
     /// the CLI exits 2 for these, 1 when writing or drawing failed.
     pub fn is_bad_input(&self) -> bool {
-        matches!(
-            self,
-            AnalysisError::Log(LogError::Format { .. })
-                | AnalysisError::Config(_)
-                | AnalysisError::Format { .. }
-        )
+        match self {
+            AnalysisError::Log(e) => e.is_bad_input(),
+            // A plan that does not read is a damaged file of the run directory.
+            AnalysisError::Plan(e) => matches!(e, PlanError::Format { .. }),
+            AnalysisError::Config(_) | AnalysisError::Format { .. } => true,
+            _ => false,
+        }
     }
 }
 

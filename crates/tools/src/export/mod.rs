@@ -121,7 +121,7 @@ impl ExportError {
     pub fn is_bad_input(&self) -> bool {
         match self {
             ExportError::Write { .. } => false,
-            ExportError::Log(e) => !matches!(e, LogError::Io { .. }),
+            ExportError::Log(e) => e.is_bad_input(),
             _ => true,
         }
     }
@@ -509,7 +509,7 @@ pub fn export(
             hint,
         });
     }
-    let mut reader = LogReader::open(&log_path)?;
+    let mut reader = LogReader::open_run(run_dir)?;
     let header = reader.header().clone();
     let origin = format!("{} (header)", log_path.display());
     let scenario = Scenario::from_toml(&header.scenario_toml, &origin)?;

@@ -486,7 +486,7 @@ impl Scene {
         let plan = swarmshow_core::planning::Plan::load(dir.join("plan.bin"))
             .map_err(|e| ViewError::Input(format!("{shown}: {e}")))?;
         let log_path = dir.join("log.bin");
-        let log = RunLog::read(&log_path)?;
+        let log = RunLog::read_run(dir)?;
         let n = log.header.drones as usize;
         if n != scenario.n() {
             return Err(ViewError::Input(format!(
@@ -685,6 +685,6 @@ fn read_events(dir: &Path, dt: f64) -> Result<Vec<SceneEvent>, ViewError> {
             .map_err(|e| ViewError::Input(format!("{}: {e}", summary.display())))?;
         return Ok(s.events.iter().map(|e| scene_event(e, dt)).collect());
     }
-    let log = RunLog::read(&dir.join("log.bin"))?;
+    let log = RunLog::read_run(dir)?;
     Ok(log.events.iter().map(|e| scene_event(e, dt)).collect())
 }

@@ -178,7 +178,12 @@ pub fn decode<T: DeserializeOwned>(
             .with_fixed_int_encoding()
             .with_limit::<{ 1 << 30 }>(),
     )
-    .map_err(|e| bad(format!("does not decode: {e}")))?;
+    .map_err(|e| {
+        bad(format!(
+            "does not decode: {}",
+            swarmshow_core::codec::describe_decode(&e)
+        ))
+    })?;
     if env.magic != MAGIC {
         return Err(bad(format!("magic {:#x}, expected {MAGIC:#x}", env.magic)));
     }
