@@ -149,7 +149,10 @@ fn a_flipped_byte_in_the_log_is_refused_by_every_reader_naming_the_record() {
         "export left files behind: {:?}",
         std::fs::read_dir(&out).map(|d| d.flatten().map(|e| e.file_name()).collect::<Vec<_>>())
     );
-    assert!(!run.join("replay-sequential").exists(), "replay flew anyway");
+    assert!(
+        !run.join("replay-sequential").exists(),
+        "replay flew anyway"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -173,7 +176,10 @@ fn a_log_copied_from_another_run_is_refused_naming_the_file_that_differs() {
         in_words(&o.stderr);
     }
     assert!(holds_nothing(&out), "export wrote output for a foreign log");
-    assert!(!run.join("replay-sequential").exists(), "replay flew anyway");
+    assert!(
+        !run.join("replay-sequential").exists(),
+        "replay flew anyway"
+    );
 
     // A plan changed after the flight is named too.
     std::fs::copy(other.join("log.bin"), run.join("log.bin")).expect("copy");

@@ -106,9 +106,7 @@ impl LogError {
         match self {
             LogError::Io { reason, .. } => reason.kind() == std::io::ErrorKind::NotFound,
             LogError::Encode { .. } => false,
-            LogError::Format { .. } | LogError::Damaged { .. } | LogError::Foreign { .. } => {
-                true
-            }
+            LogError::Format { .. } | LogError::Damaged { .. } | LogError::Foreign { .. } => true,
         }
     }
 }
@@ -667,7 +665,10 @@ impl LogReader {
         if used != self.payload.len() {
             return Err(self.damaged(
                 at,
-                format!("{} trailing bytes after the record", self.payload.len() - used),
+                format!(
+                    "{} trailing bytes after the record",
+                    self.payload.len() - used
+                ),
             ));
         }
         self.record += 1;
@@ -855,7 +856,11 @@ mod tests {
                     after,
                     ..
                 } => {
-                    assert_eq!((*record, *offset, *after), (2, at[1], Some((0, 0))), "{err}");
+                    assert_eq!(
+                        (*record, *offset, *after),
+                        (2, at[1], Some((0, 0))),
+                        "{err}"
+                    );
                 }
                 other => panic!("byte {o}: {other}"),
             }
@@ -866,7 +871,10 @@ mod tests {
                     && text.contains("damaged"),
                 "{text}"
             );
-            assert!(!text.contains("Error {") && !text.contains("kind:"), "{text}");
+            assert!(
+                !text.contains("Error {") && !text.contains("kind:"),
+                "{text}"
+            );
         }
         // A flipped payload byte is a checksum mismatch, said with both values.
         let mut bytes = whole.clone();
@@ -876,7 +884,10 @@ mod tests {
         assert!(text.contains("checksum mismatch"), "{text}");
         // The streaming reader hands out the frames before the damage, then refuses.
         let mut reader = LogReader::open(&path).expect("header is whole");
-        assert_eq!(reader.next_entry().expect("frame 0"), Entry::Frame(frame(0)));
+        assert_eq!(
+            reader.next_entry().expect("frame 0"),
+            Entry::Frame(frame(0))
+        );
         assert!(matches!(
             reader.next_entry(),
             Err(LogError::Damaged { record: 2, .. })
@@ -893,7 +904,10 @@ mod tests {
         for cut in (at[0] as usize..whole.len()).step_by(7) {
             std::fs::write(&path, &whole[..cut]).expect("cut");
             let text = RunLog::read(&path).expect_err("cut short").to_string();
-            assert!(text.contains("truncated") && text.contains("record"), "{cut}: {text}");
+            assert!(
+                text.contains("truncated") && text.contains("record"),
+                "{cut}: {text}"
+            );
         }
         // Bytes after the end record are damage too.
         let mut longer = whole.clone();
