@@ -1,5 +1,5 @@
 //! Contract (issue 24, logs and exit codes): every reader of a run directory —
-//! `analyze`, `export`, `replay` — refuses a damaged `log.bin` with exit status 2 naming
+//! `analyze`, `export`, `replay`, `view` — refuses a damaged `log.bin` with exit status 2 naming
 //! the record and its byte offset, and writes no output that looks complete; it refuses
 //! a `log.bin` copied from another run with exit status 2 naming the file of the
 //! directory that does not match; `analyze` of an empty directory is bad input (2);
@@ -94,7 +94,8 @@ fn in_words(stderr: &str) {
     }
 }
 
-/// The readers of a run directory, as command lines, with where `export` writes.
+/// The readers of a run directory, as command lines, with where `export` and `view`
+/// write.
 fn readers(run: &Path, export_to: &Path) -> Vec<(&'static str, Vec<PathBuf>)> {
     vec![
         ("analyze", vec!["analyze".into(), run.into()]),
@@ -110,6 +111,15 @@ fn readers(run: &Path, export_to: &Path) -> Vec<(&'static str, Vec<PathBuf>)> {
             ],
         ),
         ("replay", vec!["replay".into(), run.into()]),
+        (
+            "view",
+            vec![
+                "view".into(),
+                run.into(),
+                "-o".into(),
+                export_to.join("view.html"),
+            ],
+        ),
     ]
 }
 
@@ -146,7 +156,7 @@ fn a_flipped_byte_in_the_log_is_refused_by_every_reader_naming_the_record() {
     }
     assert!(
         holds_nothing(&out),
-        "export left files behind: {:?}",
+        "export or view left files behind: {:?}",
         std::fs::read_dir(&out).map(|d| d.flatten().map(|e| e.file_name()).collect::<Vec<_>>())
     );
     assert!(
@@ -175,7 +185,10 @@ fn a_log_copied_from_another_run_is_refused_naming_the_file_that_differs() {
         );
         in_words(&o.stderr);
     }
-    assert!(holds_nothing(&out), "export wrote output for a foreign log");
+    assert!(
+        holds_nothing(&out),
+        "export or view wrote output for a foreign log"
+    );
     assert!(
         !run.join("replay-sequential").exists(),
         "replay flew anyway"
