@@ -27,7 +27,7 @@ pub struct DesignArgs {
     /// Also write the check report and the timeline as JSON here.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
-    /// Samples per second of the written show (Skybrush's default is 4).
+    /// Samples per second of the written show, 4 to 50 (Skybrush's default is 4).
     #[arg(long, default_value_t = swarmshow::show::DEFAULT_FPS)]
     fps: f64,
 }
@@ -40,7 +40,7 @@ pub fn design(args: DesignArgs) -> Result<ExitCode> {
         json,
         fps,
     } = args;
-    show_files::validate_fps("--fps", fps)?;
+    show_files::validate_design_fps("--fps", fps)?;
     let pool = swarmshow::run::worker_pool()?;
     let workers = Workers::Pool(&pool);
     let (bar, mut progress) = show_progress("planning");

@@ -31,6 +31,17 @@ impl std::error::Error for Invalid {}
 /// Result of a validation step.
 pub type Check = Result<(), Invalid>;
 
+/// `value` for a message: plain decimals, or exponent notation when that would be
+/// very long (1e-300, not 0.000…0001).
+pub fn number(value: f64) -> String {
+    let a = value.abs();
+    if a != 0.0 && a.is_finite() && !(1e-6..1e15).contains(&a) {
+        format!("{value:e}")
+    } else {
+        value.to_string()
+    }
+}
+
 /// `value` must be finite and within `[lo, hi]`.
 pub fn range(field: &str, value: f64, lo: f64, hi: f64) -> Check {
     if value.is_finite() && value >= lo && value <= hi {
@@ -38,7 +49,10 @@ pub fn range(field: &str, value: f64, lo: f64, hi: f64) -> Check {
     } else {
         Err(Invalid::new(
             field,
-            format!("{value} is outside the allowed range [{lo}, {hi}]"),
+            format!(
+                "{} is outside the allowed range [{lo}, {hi}]",
+                number(value)
+            ),
         ))
     }
 }
@@ -85,4 +99,19 @@ pub enum ConfigError {
         /// What is wrong and what is allowed.
         message: String,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Tiny and huge values are written short; ordinary ones as they are.
+    #[test]
+    fn numbers_in_messages_stay_short() {
+        assert_eq!(number(1e-300), "1e-300");
+        assert_eq!(number(-2.5e20), "-2.5e20");
+        assert_eq!(number(3.0), "3");
+        assert_eq!(number(0.25), "0.25");
+        assert_eq!(number(0.0), "0");
+    }
 }

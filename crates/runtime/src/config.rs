@@ -101,6 +101,83 @@ pub struct ShowConfig {
     pub spares: usize,
 }
 
+/// Longest flight a scenario may ask for, s (a day): `simulation.duration_s`, and a
+/// show's duration plus `show.hold_after_s`.
+pub const MAX_FLIGHT_S: f64 = 86_400.0;
+
+impl ShowConfig {
+    /// Check `[show]` before anything is loaded or allocated from it: `k_nearest` in
+    /// 1..=[`MAX_NEIGHBOURS`], `pinning` in [0, 10⁶], `hold_after_s` in
+    /// [0, [`MAX_FLIGHT_S`]] (a negative hold would end the flight before the show),
+    /// `spares` at most [`MAX_DRONES`] − 1 (one show drone at least).
+    pub fn validate(&self) -> Check {
+        int_range(
+            "show.k_nearest",
+            self.k_nearest as u64,
+            1,
+            MAX_NEIGHBOURS as u64,
+        )?;
+        range("show.pinning", self.pinning, 0.0, 1e6)?;
+        if !(self.hold_after_s.is_finite() && (0.0..=MAX_FLIGHT_S).contains(&self.hold_after_s)) {
+            return Err(Invalid::new(
+                "show.hold_after_s",
+                format!(
+                    "{} s is outside the allowed range [0, {MAX_FLIGHT_S}]: the flight continues \
+                     this long after the show ends",
+                    swarmshow_core::validation::number(self.hold_after_s)
+                ),
+            ));
+        }
+        if self.spares >= MAX_DRONES {
+            return Err(Invalid::new(
+                "show.spares",
+                format!(
+                    "{}; a run may have at most {MAX_DRONES} drones, so at most {} spares \
+                     (fewer with more show drones)",
+                    self.spares,
+                    MAX_DRONES - 1
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `spares` together with the show's `drones` within [`MAX_DRONES`] (checked before
+    /// the spares are laid out).
+    pub fn validate_spares(&self, drones: usize) -> Check {
+        let room = MAX_DRONES.saturating_sub(drones);
+        if self.spares > room {
+            return Err(Invalid::new(
+                "show.spares",
+                format!(
+                    "{} spares with {drones} show drones make {} drones; a run may have at \
+                     most {MAX_DRONES}, so at most {room} spares",
+                    self.spares,
+                    drones.saturating_add(self.spares)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The show's `duration_s` plus `hold_after_s` within [`MAX_FLIGHT_S`] (checked
+    /// before the show is sampled for the flight).
+    pub fn validate_duration(&self, show_duration_s: f64) -> Check {
+        let total = show_duration_s + self.hold_after_s;
+        if !(total.is_finite() && total <= MAX_FLIGHT_S) {
+            return Err(Invalid::new(
+                "show.file",
+                format!(
+                    "the show lasts {show_duration_s} s; with hold_after_s = {} s the flight \
+                     would be {total} s, over the longest allowed flight of {MAX_FLIGHT_S} s",
+                    swarmshow_core::validation::number(self.hold_after_s)
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 fn default_k_nearest() -> usize {
     4
 }
@@ -325,6 +402,9 @@ impl Scenario {
             return Err(Invalid::new("name", "must not be empty"));
         }
         self.validate_simulation()?;
+        if let Some(show) = &self.show {
+            show.validate()?;
+        }
         self.validate_drone()?;
         self.validate_control()?;
         self.validate_apf()?;
@@ -378,7 +458,7 @@ impl Scenario {
             100,
         )?;
         if let Some(d) = s.duration_s {
-            range("simulation.duration_s", d, s.dt, 86_400.0)?;
+            range("simulation.duration_s", d, s.dt, MAX_FLIGHT_S)?;
             let ticks = (d / s.dt).ceil();
             if ticks > MAX_TICKS as f64 {
                 return Err(Invalid::new(
@@ -666,5 +746,81 @@ impl Scenario {
         }
         range("disturbance.frequency_hz", d.frequency_hz, 0.0, 1e3)?;
         range("wind.gust_tau_s", self.wind.gust_tau_s, 1e-3, 1e6)
+    }
+}
+
+#[cfg(test)]
+mod show_config_tests {
+    //! Contract: every number of `[show]` that sizes work or time is refused out of its
+    //! range, naming the field, before anything is allocated from it.
+    use super::*;
+
+    fn show() -> ShowConfig {
+        ShowConfig {
+            file: "s.toml".into(),
+            k_nearest: 4,
+            pinning: 1.0,
+            hold_after_s: 3.0,
+            spares: 0,
+        }
+    }
+
+    /// A negative, non-finite or over-a-day `hold_after_s` is refused naming it.
+    #[test]
+    fn hold_after_out_of_range_is_refused() {
+        assert_eq!(show().validate(), Ok(()));
+        for h in [-1.0, -1e-9, f64::NAN, f64::INFINITY, MAX_FLIGHT_S + 1.0] {
+            let err = ShowConfig {
+                hold_after_s: h,
+                ..show()
+            }
+            .validate()
+            .expect_err("refused");
+            assert_eq!(err.field, "show.hold_after_s", "{h}");
+        }
+        assert!(
+            ShowConfig {
+                hold_after_s: 0.0,
+                ..show()
+            }
+            .validate()
+            .is_ok()
+        );
+    }
+
+    /// Spares beyond the largest run are refused naming `show.spares`, with the
+    /// count they would make and the allowed maximum; up to it they pass.
+    #[test]
+    fn spares_over_the_maximum_are_refused() {
+        let with = |spares| ShowConfig { spares, ..show() };
+        for spares in [MAX_DRONES, 100_000, usize::MAX] {
+            let err = with(spares).validate().expect_err("refused");
+            assert_eq!(err.field, "show.spares");
+            assert!(
+                err.message.contains(&MAX_DRONES.to_string()),
+                "{}",
+                err.message
+            );
+        }
+        assert!(with(MAX_DRONES - 16).validate_spares(16).is_ok());
+        let err = with(MAX_DRONES - 15)
+            .validate_spares(16)
+            .expect_err("one too many");
+        assert!(
+            err.message
+                .contains(&format!("at most {} spares", MAX_DRONES - 16))
+        );
+    }
+
+    /// A show that with its hold would fly longer than a day is refused before it is
+    /// sampled, naming the durations and the bound.
+    #[test]
+    fn flight_longer_than_a_day_is_refused() {
+        assert!(show().validate_duration(600.0).is_ok());
+        let err = show()
+            .validate_duration(MAX_FLIGHT_S)
+            .expect_err("too long");
+        assert!(err.message.contains("86400"), "{}", err.message);
+        assert!(show().validate_duration(f64::INFINITY).is_err());
     }
 }

@@ -6,6 +6,10 @@ use crate::geometry::{Airspace, Cylinder};
 
 use super::*;
 
+/// Most Q-learning steps (episodes × max_steps) a plan may train for: 10¹⁰, over a
+/// thousand times the default's 6·10⁶, a few minutes of training.
+pub const MAX_TRAINING_STEPS: u64 = 10_000_000_000;
+
 fn in_range(field: &str, v: f64, lo: f64, hi: f64, lo_open: bool, unit: &str) -> Result<()> {
     let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && v <= hi;
     if ok {
@@ -189,6 +193,18 @@ pub fn validate_planner(
             format!(
                 "{} is outside the allowed range [1, 1000000000]",
                 p.max_steps
+            ),
+        ));
+    }
+    // Training runs up to episodes × max_steps steps: bounded before it starts.
+    let steps = p.episodes.saturating_mul(p.max_steps);
+    if p.algorithm == Algorithm::QLearning && steps > MAX_TRAINING_STEPS {
+        return Err(PlanError::invalid(
+            "planner.episodes",
+            format!(
+                "{} episodes of up to {} steps (planner.max_steps) are {steps} training steps; \
+                 allowed at most {MAX_TRAINING_STEPS} (the default is 3000 × 2000 = 6000000)",
+                p.episodes, p.max_steps
             ),
         ));
     }

@@ -208,10 +208,12 @@ pub fn compile(
 
     for (k, step) in board.steps.iter().enumerate() {
         let at = format!("steps[{k}]");
+        check_show_length(&at, t)?;
         match step {
             StepConfig::Formation(f) => {
                 let points = formation_points(board, &at, f, n, files)?;
                 check_spacing(&at, &f.name, &points.positions, lim)?;
+                check_above_ground(&at, &f.name, &points.positions, board.home.altitude_m)?;
                 check_clear_of_obstacles(&at, &f.name, &points.positions, &board.obstacles, lim)?;
                 if let Some(air) = &board.airspace {
                     check_airspace(&at, &f.name, &points.positions, air)?;
@@ -350,6 +352,7 @@ pub fn compile(
         });
     }
     let end = down_t0 + climb_s;
+    check_show_length("landing", end)?;
     timeline.push(Entry {
         name: "landing".into(),
         kind: EntryKind::Landing,
@@ -646,6 +649,53 @@ fn check_spacing(
                  limits.min_distance_m {} m ({close} pairs too close); spread the shape \
                  (radius, spacing, pixel_m, scale)",
                 lim.min_distance_m
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Longest show a storyboard may design, s (a day: the latest sample time a Skybrush
+/// file may hold; the record shows last about 20 minutes). Checked as the timeline
+/// grows, so a storyboard of many long holds is refused before it is sampled.
+pub const MAX_SHOW_S: f64 = 86_400.0;
+
+fn check_show_length(at: &str, t: f64) -> Result<(), DesignError> {
+    if t.is_finite() && t <= MAX_SHOW_S {
+        return Ok(());
+    }
+    Err(DesignError::Formation {
+        field: at.to_string(),
+        message: format!(
+            "the show reaches t = {t:.2} s here, past the longest show allowed, {MAX_SHOW_S} s \
+             (24 h): shorten the holds and transitions"
+        ),
+    })
+}
+
+/// Refuse a formation point below the ground: the lower of z = 0 and the home grid's
+/// altitude (what the safety check takes as the ground, `ShowFrames::ground_m`).
+fn check_above_ground(
+    at: &str,
+    name: &str,
+    points: &[Vec3],
+    home_altitude_m: f64,
+) -> Result<(), DesignError> {
+    let ground = home_altitude_m.min(0.0);
+    let lowest = points
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.z.total_cmp(&b.1.z).then(a.0.cmp(&b.0)));
+    if let Some((i, p)) = lowest
+        && p.z < ground
+    {
+        let below = points.iter().filter(|p| p.z < ground).count();
+        return Err(DesignError::Formation {
+            field: at.to_string(),
+            message: format!(
+                "formation \"{name}\": point {i} is at z = {:.3} m, below the ground at \
+                 {ground} m ({below} points below it); raise the parts' center",
+                p.z
             ),
         });
     }

@@ -210,7 +210,22 @@ impl ShowFrames for Show {
 
     fn fill(&self, t: f64, out: &mut [Kinematics]) {
         for (d, k) in self.drones.iter().zip(out.iter_mut()) {
-            *k = d.track.eval(t);
+            *k = d.track.eval_checked(t);
+        }
+    }
+
+    /// z = 0 (a Skybrush show's origin is on the ground), or the lowest home position
+    /// when one is below it (a storyboard's `home.altitude_m`).
+    fn ground_m(&self) -> Option<f64> {
+        Some(self.drones.iter().map(|d| d.home.z).fold(0.0, f64::min))
+    }
+
+    /// Half of [`samples::POSITION_RESOLUTION_M`] when any drone flies imported samples.
+    fn rounding_m(&self) -> f64 {
+        if self.drones.iter().any(|d| d.track.is_sampled()) {
+            0.5 * samples::POSITION_RESOLUTION_M
+        } else {
+            0.0
         }
     }
 }

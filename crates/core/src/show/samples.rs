@@ -1,6 +1,10 @@
 //! Shows as samples: the plain data a show file holds (a drone's timed positions and
 //! colours, a static formation's points), read and written by the formats crate.
 
+/// Resolution of the positions of a sampled show, m: a Skybrush CSV holds millimetres
+/// (the formats crate writes 3 decimals), so a position read back is within half of it.
+pub const POSITION_RESOLUTION_M: f64 = 0.001;
+
 /// One drone of a sampled show.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampledDrone {

@@ -24,6 +24,14 @@ pub const QUINTIC_PEAK_VEL: f64 = 1.875;
 /// Peak of |s̈| for the quintic smoothstep: 10/√3, at τ = (3 ± √3)/6.
 pub const QUINTIC_PEAK_ACC: f64 = 5.773_502_691_896_258;
 
+/// Window of the finite differences that give a sampled path's velocity and
+/// acceleration as the safety check sees them ([`SampledPath::eval_windowed`]), s: a
+/// Skybrush frame at its default 4 fps. Every difference spans at least this on each
+/// side of a sample, so the ±q rounding of the samples' positions contributes at most
+/// q / W to a velocity component and 4q / W² to an acceleration component, however
+/// densely the file is sampled (docs/design.md, "Checking a sampled show").
+pub const SAMPLED_WINDOW_S: f64 = 0.25;
+
 /// The quintic smoothstep s(τ) and its derivatives ds/dτ, d²s/dτ² at τ ∈ [0, 1].
 pub fn quintic(tau: f64) -> (f64, f64, f64) {
     let t = tau.clamp(0.0, 1.0);
@@ -138,6 +146,62 @@ impl SampledPath {
         let left = (p - pl) / (self.times[k] - self.times[k - 1]);
         let right = (pr - p) / (self.times[k + 1] - self.times[k]);
         (left + right) * 0.5
+    }
+
+    /// The sample at or before `times[k] − w`, or the first position held at that time
+    /// when the path starts later (before its start a drone is at rest there).
+    fn before(&self, k: usize, w: f64) -> (f64, Vec3) {
+        let t = self.times[k] - w;
+        match self.times.partition_point(|&x| x <= t) {
+            0 => (t, self.positions[0]),
+            c => (self.times[c - 1], self.positions[c - 1]),
+        }
+    }
+
+    /// The sample at or after `times[k] + w`, or the last position held at that time.
+    fn after(&self, k: usize, w: f64) -> (f64, Vec3) {
+        let t = self.times[k] + w;
+        let c = self.times.partition_point(|&x| x < t);
+        match self.positions.get(c) {
+            Some(p) => (self.times[c], *p),
+            None => (t, self.positions[self.positions.len() - 1]),
+        }
+    }
+
+    /// Velocity and acceleration at sample k: the secant over [t_j, t_l] and the second
+    /// divided difference 2·p[t_j, t_k, t_l], with t_k − t_j ≥ W and t_l − t_k ≥ W
+    /// ([`SAMPLED_WINDOW_S`]). Both are weighted means of the sampled curve's
+    /// derivatives over [t_j, t_l], so they never exceed its peaks.
+    fn knot_rates(&self, k: usize) -> (Vec3, Vec3) {
+        let (tj, pj) = self.before(k, SAMPLED_WINDOW_S);
+        let (tl, pl) = self.after(k, SAMPLED_WINDOW_S);
+        let (tk, pk) = (self.times[k], self.positions[k]);
+        let (h1, h2) = (tk - tj, tl - tk);
+        let v = (pl - pj) / (tl - tj);
+        let a = ((pl - pk) / h2 - (pk - pj) / h1) * (2.0 / (h1 + h2));
+        (v, a)
+    }
+
+    /// Position (the Hermite curve) with the velocity and acceleration the safety check
+    /// uses: [`Self::knot_rates`] at the samples, linear in between (so bounded by their
+    /// values at the two samples). At rest outside the samples' time span.
+    pub fn eval_windowed(&self, t: f64) -> Kinematics {
+        let n = self.times.len();
+        if n == 1 || !(t >= self.times[0] && t <= self.times[n - 1]) {
+            return Kinematics {
+                p: self.eval(t).p,
+                ..Kinematics::default()
+            };
+        }
+        let k = (self.times.partition_point(|&x| x <= t) - 1).min(n - 2);
+        let u = ((t - self.times[k]) / (self.times[k + 1] - self.times[k])).clamp(0.0, 1.0);
+        let (v0, a0) = self.knot_rates(k);
+        let (v1, a1) = self.knot_rates(k + 1);
+        Kinematics {
+            p: self.eval(t).p,
+            v: v0 + (v1 - v0) * u,
+            a: a0 + (a1 - a0) * u,
+        }
     }
 
     fn eval(&self, t: f64) -> Kinematics {
@@ -400,6 +464,24 @@ impl Track {
         }
     }
 
+    /// Whether the track holds imported samples (positions rounded by their file).
+    pub fn is_sampled(&self) -> bool {
+        self.segments
+            .iter()
+            .any(|s| matches!(s, Segment::Sampled(_)))
+    }
+
+    /// As [`Self::eval`], with the velocity and acceleration of imported samples taken
+    /// from windowed differences ([`SampledPath::eval_windowed`]): what the safety check
+    /// reads, robust to the rounding of the file.
+    pub fn eval_checked(&self, t: f64) -> Kinematics {
+        // An imported show's track is one sampled segment (`Show::from_samples`).
+        match self.segments.as_slice() {
+            [Segment::Sampled(s)] => s.eval_windowed(t),
+            _ => self.eval(t),
+        }
+    }
+
     /// Position, velocity and acceleration at `t`, s (at rest outside the track).
     pub fn eval(&self, t: f64) -> Kinematics {
         let Some(first) = self.segments.first() else {
@@ -487,6 +569,72 @@ impl ColourTrack {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A 20 m quintic move over 8 s (peak |a| = 5.774·20/64 = 1.80 m/s², peak |v| =
+    /// 4.69 m/s) after a 1 s hold, sampled at `fps` at whole milliseconds, positions
+    /// rounded to millimetres as a Skybrush CSV holds them.
+    fn rounded_move(fps: f64) -> (SampledPath, f64, f64) {
+        let mv = Segment::Move {
+            t0: 1.0,
+            duration: 8.0,
+            from: Vec3::new(0.3, -1.7, 5.0),
+            to: Vec3::new(12.1, 9.9, 15.3),
+        };
+        let end_ms = 10_000u64;
+        let mut times = Vec::new();
+        let mut points = Vec::new();
+        let mut k = 0u64;
+        loop {
+            let ms = (k as f64 * 1000.0 / fps).round() as u64;
+            if ms > end_ms {
+                break;
+            }
+            let t = ms as f64 / 1000.0;
+            let p = mv.eval(t.clamp(1.0, 9.0)).p;
+            times.push(t);
+            points.push(p.map(|c| (c * 1000.0).round() / 1000.0));
+            k += 1;
+        }
+        let d = (Vec3::new(12.1, 9.9, 15.3) - Vec3::new(0.3, -1.7, 5.0)).norm();
+        let path = SampledPath::new(times, points).expect("a path");
+        (
+            path,
+            QUINTIC_PEAK_VEL * d / 8.0,
+            QUINTIC_PEAK_ACC * d / 64.0,
+        )
+    }
+
+    /// Property "the check's kinematics do not depend on the sample rate": at 4 to
+    /// 1000 fps, the windowed velocity and acceleration of a millimetre-rounded move
+    /// stay within its true peaks plus the stated rounding bounds (√3·q/W and
+    /// 4√3·q/W², q = 0.5 mm), while the Hermite curve's own acceleration at 100 fps
+    /// is noise many times the true peak.
+    #[test]
+    fn windowed_kinematics_are_robust_to_millimetre_rounding() {
+        let q = 0.0005;
+        let w = SAMPLED_WINDOW_S;
+        for fps in [4.0, 10.0, 25.0, 50.0, 100.0, 1000.0] {
+            let (path, v_peak, a_peak) = rounded_move(fps);
+            let (mut v_max, mut a_max) = (0.0f64, 0.0f64);
+            for k in 0..=20_000 {
+                let s = path.eval_windowed(k as f64 * 0.0005);
+                v_max = v_max.max(s.v.norm());
+                a_max = a_max.max(s.a.norm());
+            }
+            let v_bound = v_peak + 3f64.sqrt() * q / w;
+            let a_bound = a_peak + 4.0 * 3f64.sqrt() * q / (w * w);
+            assert!(v_max <= v_bound, "{fps} fps: |v| {v_max} > {v_bound}");
+            assert!(a_max <= a_bound, "{fps} fps: |a| {a_max} > {a_bound}");
+            // The windows average little away: the peaks are still seen.
+            assert!(a_max > 0.9 * a_peak, "{fps} fps: |a| {a_max} of {a_peak}");
+            assert!(v_max > 0.99 * v_peak, "{fps} fps: |v| {v_max} of {v_peak}");
+        }
+        let (path, _, a_peak) = rounded_move(100.0);
+        let hermite = (0..=20_000)
+            .map(|k| path.eval(k as f64 * 0.0005).a.norm())
+            .fold(0.0f64, f64::max);
+        assert!(hermite > 5.0 * a_peak, "Hermite |a| {hermite}");
+    }
 
     /// The quintic's peaks are the constants the durations are computed from.
     #[test]

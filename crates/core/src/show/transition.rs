@@ -37,6 +37,18 @@ pub const TIME_QUANTUM_S: f64 = 0.25;
 pub const TIGHT_PAIR_SHARE: f64 = 0.9;
 /// Largest delay tried for one drone, in move durations T.
 const MAX_DELAY_MOVES: f64 = 2.0;
+/// Longest move of one drone in a transition, s (a day: as long as the longest hold a
+/// storyboard allows). A move is ∝ distance / speed limit, so this bounds the work a
+/// small speed limit implies.
+pub const MAX_MOVE_S: f64 = 86_400.0;
+/// Most drone positions one sampling pass of the conflict search evaluates (drones ×
+/// samples): 10⁹, a 10,000-drone transition of an hour at a quarter-second step being
+/// 1.4·10⁸. The sample step is ∝ `min_distance_m` / peak speed, so this bounds the work
+/// a small minimum distance implies.
+pub const MAX_TRANSITION_SAMPLES: u64 = 1_000_000_000;
+/// Most candidate delays tried for one drone: beyond that the delay step grows past
+/// [`TIME_QUANTUM_S`] (only for moves longer than 1,250 s).
+pub const MAX_DELAY_CANDIDATES: u64 = 10_000;
 
 /// Why a transition cannot be planned.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -74,6 +86,43 @@ pub enum TransitionError {
         distance_m: f64,
         /// The show's minimum distance, m.
         min_distance_m: f64,
+    },
+    /// A drone's move within the limits would take longer than [`MAX_MOVE_S`].
+    #[error(
+        "drone #{drone} needs {needed_s:.0} s to move {distance_m:.2} m within the limits \
+         (limits.{field} = {value}); a transition may take at most {MAX_MOVE_S} s: raise the limit"
+    )]
+    TooLong {
+        /// The drone with the longest move (index).
+        drone: usize,
+        /// Its shortest duration within the limits, s.
+        needed_s: f64,
+        /// Length of its move, m.
+        distance_m: f64,
+        /// The binding limit's field in `[limits]`.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The conflict search would evaluate more than [`MAX_TRANSITION_SAMPLES`] positions.
+    #[error(
+        "limits.min_distance_m = {min_distance_m} m at a peak speed of {peak_speed_mps:.3} m/s \
+         implies a sample step of {step_s:.3e} s: {samples} samples × {drones} drones over \
+         {span_s:.2} s, more than the budget of {MAX_TRANSITION_SAMPLES} positions"
+    )]
+    TooManySamples {
+        /// The show's minimum distance, m.
+        min_distance_m: f64,
+        /// Fastest drone of the move, m/s.
+        peak_speed_mps: f64,
+        /// The sample step it implies, s.
+        step_s: f64,
+        /// Samples of one pass.
+        samples: u64,
+        /// Drones.
+        drones: usize,
+        /// The time searched, s.
+        span_s: f64,
     },
     /// Staggering needs more time than the fixed duration gives.
     #[error(
@@ -114,7 +163,21 @@ impl TransitionError {
                 name(*a),
                 name(*b)
             ),
-            TransitionError::StaggerTooLong { .. } => self.to_string(),
+            TransitionError::TooLong {
+                drone,
+                needed_s,
+                distance_m,
+                field,
+                value,
+            } => format!(
+                "{} needs {needed_s:.0} s to move {distance_m:.2} m within the limits \
+                 (limits.{field} = {value}); a transition may take at most {MAX_MOVE_S} s: \
+                 raise the limit",
+                name(*drone)
+            ),
+            TransitionError::StaggerTooLong { .. } | TransitionError::TooManySamples { .. } => {
+                self.to_string()
+            }
         }
     }
 }
@@ -135,6 +198,10 @@ pub struct TransitionPlan {
     /// Closest approach of two drones above the minimum navigation altitude during the
     /// transition, m (+∞ when no pair is within the search radius).
     pub min_distance_m: f64,
+    /// Work done: sample frames of the conflict search, candidate delays tried and pair
+    /// refinements (bounded through [`MAX_TRANSITION_SAMPLES`] and
+    /// [`MAX_DELAY_CANDIDATES`]; counted, so tests bound it without a clock).
+    pub iterations: u64,
 }
 
 /// The shortest time for one straight move `d` within the limits, and which limit binds.
@@ -275,6 +342,24 @@ pub fn plan(
         Some(f) => f,
         None => quantise_up(needed).max(TIME_QUANTUM_S),
     };
+    if move_s > MAX_MOVE_S {
+        let d = to[worst.0] - from[worst.0];
+        let (field, value) = match worst.1 {
+            "horizontal speed" => ("max_speed_xy_mps", limits.max_speed_xy_mps),
+            "vertical speed" if d.z > 0.0 && limits.max_speed_z_up_mps.is_some() => {
+                ("max_speed_z_up_mps", limits.max_speed_z_up())
+            }
+            "vertical speed" => ("max_speed_z_mps", limits.max_speed_z_mps),
+            _ => ("max_accel_mps2", limits.max_accel_mps2),
+        };
+        return Err(TransitionError::TooLong {
+            drone: worst.0,
+            needed_s: move_s,
+            distance_m: d.norm(),
+            field,
+            value,
+        });
+    }
     let motion = Motion {
         from,
         to,
@@ -315,14 +400,31 @@ pub fn plan(
         TIME_QUANTUM_S
     };
     let radius = d_min + v_peak * h;
-    // Candidate delays: every quarter second up to twice the move.
-    let step = TIME_QUANTUM_S;
+    // The longest pass searches the whole staggered span: refuse before sampling when
+    // it would exceed the budget.
+    let longest = (1.0 + MAX_DELAY_MOVES) * move_s;
+    let samples = (longest / h).ceil() + 1.0;
+    if !samples.is_finite() || samples * n as f64 > MAX_TRANSITION_SAMPLES as f64 {
+        return Err(TransitionError::TooManySamples {
+            min_distance_m: d_min,
+            peak_speed_mps: v_peak,
+            step_s: h,
+            samples: samples.min(u64::MAX as f64) as u64,
+            drones: n,
+            span_s: longest,
+        });
+    }
+    let mut iterations = 0u64;
+    // Candidate delays: every quarter second up to twice the move (a coarser multiple
+    // of the quarter second for a move so long that this would exceed the cap).
+    let step =
+        quantise_up(MAX_DELAY_MOVES * move_s / MAX_DELAY_CANDIDATES as f64).max(TIME_QUANTUM_S);
     let max_steps = (MAX_DELAY_MOVES * move_s / step).ceil() as usize;
     let mut delays = vec![0.0f64; n];
     let mut grid = crate::spatial::SpatialGrid::new();
     let mut points = vec![Vec3::zeros(); n];
     let mut pairs = Vec::new();
-    let (synced, _) = find_conflicts(
+    let (synced, _, frames) = find_conflicts(
         &motion,
         &delays,
         move_s,
@@ -334,6 +436,7 @@ pub fn plan(
         &mut points,
         &mut pairs,
     );
+    iterations += frames;
     // Prioritised staggering: drones in no conflict keep δ = 0; the others, in drone
     // order, each take the smallest delay (a multiple of the stagger step) that keeps
     // d_min from every drone already placed whose path box comes within d_min of its
@@ -368,8 +471,9 @@ pub fn plan(
             .filter(|&j| j != i && placed[j] && overlap(i, j))
             .collect();
         // The closest clash at each delay: (other drone, time, distance).
-        let clash_at = |delay: f64| {
+        let mut clash_at = |delay: f64| {
             let mut clash: Option<(usize, f64, f64)> = None;
+            iterations += 1 + others.len() as u64;
             for &j in &others {
                 let lo = t0 + delay.min(delays[j]);
                 let hi = t0 + delay.max(delays[j]) + move_s;
@@ -424,7 +528,7 @@ pub fn plan(
         }
     }
     let span = delays.iter().copied().fold(0.0f64, f64::max) + move_s;
-    let (check, closest) = find_conflicts(
+    let (check, closest, frames) = find_conflicts(
         &motion,
         &delays,
         span,
@@ -436,6 +540,7 @@ pub fn plan(
         &mut points,
         &mut pairs,
     );
+    iterations += frames;
     if let Some(((a, b), (t_s, distance_m))) = check
         .into_iter()
         .filter(|&((i, j), c)| c.1 < limit(i, j))
@@ -469,6 +574,7 @@ pub fn plan(
         duration_s,
         staggered,
         min_distance_m: closest,
+        iterations,
     })
 }
 
@@ -478,7 +584,8 @@ type Conflicts = BTreeMap<(usize, usize), (f64, f64)>;
 /// The pairs that may come closer than `d_min` during the transition, with the time
 /// and distance of their refined closest approach, and the closest approach of any
 /// pair seen (m). A pair is refined when its sampled distance is below d_min plus
-/// what the two can close in within one sample step at their speeds there.
+/// what the two can close in within one sample step at their speeds there. The third
+/// value is the number of sample frames and pair refinements done.
 #[allow(clippy::too_many_arguments)]
 fn find_conflicts(
     motion: &Motion<'_>,
@@ -491,13 +598,15 @@ fn find_conflicts(
     grid: &mut crate::spatial::SpatialGrid,
     points: &mut [Vec3],
     pairs: &mut Vec<(u32, u32, f64)>,
-) -> (Conflicts, f64) {
+) -> (Conflicts, f64, u64) {
     let mut out = Conflicts::new();
+    let mut work = 0u64;
     let mut closest = f64::INFINITY;
     let n = points.len();
     let mut speed = vec![0.0f64; n];
     let samples = (span / h).ceil() as usize;
     for k in 0..=samples {
+        work += 1;
         let t = motion.t0 + (k as f64 * h).min(span);
         for (i, p) in points.iter_mut().enumerate() {
             *p = motion.at(i, delays[i], t);
@@ -515,6 +624,7 @@ fn find_conflicts(
             let lo = (t - h).max(motion.t0);
             let hi = (t + h).min(motion.t0 + span);
             let (tm, d) = motion.pair_min((i, delays[i]), (j, delays[j]), lo, hi, floor);
+            work += 1;
             closest = closest.min(d);
             let e = out.entry((i, j)).or_insert((tm, d));
             if d < e.1 {
@@ -522,7 +632,7 @@ fn find_conflicts(
             }
         }
     }
-    (out, closest)
+    (out, closest, work)
 }
 
 /// Append the planned moves to the drones' tracks: each holds until its departure,
@@ -666,6 +776,74 @@ mod tests {
                 assert!(distance_m < 3.0)
             }
             other => panic!("{other:?}"),
+        }
+    }
+
+    /// A move that would take more than a day within the limits is refused naming the
+    /// binding limit's field and value, before any sampling.
+    #[test]
+    fn a_move_longer_than_a_day_is_refused_naming_the_limit() {
+        let from = vec![Vec3::new(0.0, 0.0, 10.0)];
+        let to = vec![Vec3::new(0.0, 0.0, 10_000.0)];
+        let lim = Limits {
+            max_speed_z_mps: 0.1,
+            ..limits()
+        };
+        match plan(&from, &to, 0.0, &lim, None) {
+            Err(e @ TransitionError::TooLong { field, .. }) => {
+                assert_eq!(field, "max_speed_z_mps");
+                let text = e.describe(|i| format!("Drone {}", i + 1));
+                assert!(text.contains("limits.max_speed_z_mps = 0.1"), "{text}");
+                assert!(text.contains("86400"), "{text}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(32))]
+
+        /// Property "the planner's work is bounded": for any limits at the low end of
+        /// their allowed ranges and any crossing moves of a few drones, `plan` returns
+        /// (a plan or a refusal) after at most its stated budget of sample frames,
+        /// candidate delays and refinements: per pass at most
+        /// MAX_TRANSITION_SAMPLES / n frames, per conflicted drone and bump at most
+        /// MAX_DELAY_CANDIDATES + 1 candidates of n pair searches each.
+        #[test]
+        fn planner_work_is_bounded_for_small_limits(
+            d_min in 0.1f64..0.5,
+            v_xy in 0.1f64..0.5,
+            v_z in 0.1f64..0.5,
+            a in 0.1f64..0.5,
+            spread in 1.0f64..20.0,
+        ) {
+            let lim = Limits {
+                min_distance_m: d_min,
+                max_speed_xy_mps: v_xy,
+                max_speed_z_mps: v_z,
+                max_accel_mps2: a,
+                ..limits()
+            };
+            proptest::prop_assert!(lim.validate().is_ok());
+            // Four drones crossing through one point (conflicts to stagger).
+            let from: Vec<Vec3> = (0..4)
+                .map(|i| {
+                    let ang = std::f64::consts::FRAC_PI_2 * i as f64;
+                    Vec3::new(spread * ang.cos(), spread * ang.sin(), 10.0)
+                })
+                .collect();
+            let to: Vec<Vec3> = from.iter().map(|p| Vec3::new(-p.x, -p.y, p.z + 1.0)).collect();
+            let n = from.len() as u64;
+            let passes = 2 * (MAX_TRANSITION_SAMPLES / n + 1);
+            let bumps = 8 * n + 16;
+            let budget = passes * (1 + n * n) + (n + bumps) * (MAX_DELAY_CANDIDATES + 1) * (1 + n);
+            match plan(&from, &to, 0.0, &lim, None) {
+                Ok(p) => proptest::prop_assert!(p.iterations <= budget, "{} > {budget}", p.iterations),
+                Err(TransitionError::Conflict { .. })
+                | Err(TransitionError::TooLong { .. })
+                | Err(TransitionError::TooManySamples { .. }) => {}
+                Err(other) => proptest::prop_assert!(false, "{other:?}"),
+            }
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use std::borrow::Cow;
 
-use super::{Limit, MAX_ABS_COORD_M, Result, SkybrushError};
+use super::{Limit, MAX_ABS_COORD_M, MAX_TIME_MS, Result, SkybrushError};
 
 /// The non-blank lines of a text: (1-based line number, line without `\r`).
 /// Refuses a line over `max_line_bytes`.
@@ -112,8 +112,15 @@ fn parse_whole(cell: &str) -> Option<u64> {
 }
 
 pub(super) fn parse_time(cell: &str) -> Result<u64, String> {
-    parse_whole(cell)
-        .ok_or_else(|| format!("time `{cell}` is not a whole, non-negative number of milliseconds"))
+    let ms = parse_whole(cell).ok_or_else(|| {
+        format!("time `{cell}` is not a whole, non-negative number of milliseconds")
+    })?;
+    if ms > MAX_TIME_MS {
+        return Err(format!(
+            "time {ms} ms is after the latest allowed sample time, {MAX_TIME_MS} ms (24 h)"
+        ));
+    }
+    Ok(ms)
 }
 
 fn parse_coord(cell: &str, axis: &str) -> Result<f64, String> {

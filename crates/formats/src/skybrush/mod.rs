@@ -74,6 +74,11 @@ pub const DEFLATE_LEVEL: i64 = 2;
 /// Describes the fixed format; it is not a setting.
 pub const POSITION_DECIMALS: u32 = 3;
 
+/// Latest sample time read or written, ms (a day; the longest record shows last about
+/// 20 minutes). A show is flown and checked over its whole duration, so the bound is
+/// checked on every row, before anything samples the show.
+pub const MAX_TIME_MS: u64 = 86_400_000;
+
 /// Largest coordinate magnitude read or written, metres (10,000 km). A show frame
 /// spans a few km; a larger value is a unit or column mix-up. The bound also keeps
 /// millimetre rounding exact in integer arithmetic, which makes the round trip hold.

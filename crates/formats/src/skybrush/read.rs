@@ -297,7 +297,7 @@ mod tests {
 
     use super::*;
     use crate::skybrush::tests::{FIXTURE, drone};
-    use crate::skybrush::{parse_formation_csv, zip_bytes};
+    use crate::skybrush::{MAX_TIME_MS, parse_formation_csv, zip_bytes};
     use proptest::prelude::*;
     use std::io::Write;
     use zip::write::SimpleFileOptions;
@@ -439,6 +439,28 @@ mod tests {
             err.to_string().contains("line 3: time 250 ms is not after"),
             "{err}"
         );
+    }
+
+    /// A sample after [`MAX_TIME_MS`] is refused on its own row, naming the file, the
+    /// line and the bound, whatever comes after it: the reader returns before the
+    /// show exists, so nothing can sample it over its duration.
+    #[test]
+    fn sample_after_a_day_is_refused_on_its_row() {
+        for t in [MAX_TIME_MS + 1, 10 * MAX_TIME_MS, u64::MAX] {
+            let text = format!("0,0,0,0\n1000,0,0,5\n{t},0,0,0\n2,0,0,0\n");
+            let (file, line, message) = bad_row(parse_drone_csv("Drone 1", &text));
+            assert_eq!((file.as_str(), line), ("Drone 1", 3));
+            assert!(message.contains(&MAX_TIME_MS.to_string()), "{message}");
+        }
+        let at_bound = format!("0,0,0,0\n{MAX_TIME_MS},0,0,0\n");
+        assert!(parse_drone_csv("Drone 1", &at_bound).is_ok());
+        let bytes = raw_zip(&[("Drone 1.csv", b"0,0,0,0\n999999999999999,0,0,0\n")]);
+        let err = read_zip_bytes(&bytes, "far.zip").expect_err("refused");
+        assert!(
+            matches!(&err, SkybrushError::BadRow { line: 2, .. }),
+            "{err}"
+        );
+        assert!(err.to_string().contains("Drone 1"), "{err}");
     }
 
     #[test]

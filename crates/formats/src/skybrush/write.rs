@@ -13,7 +13,8 @@ use zip::{CompressionMethod, DateTime, System, ZipWriter};
 
 use super::{
     CSV_HEADER, DEFLATE_LEVEL, Limit, MAX_ABS_COORD_M, MAX_ENTRIES, MAX_ENTRY_BYTES,
-    MAX_NAME_BYTES, MAX_ROWS, MAX_TOTAL_BYTES, Result, SampledDrone, SkybrushError, natural_cmp,
+    MAX_NAME_BYTES, MAX_ROWS, MAX_TIME_MS, MAX_TOTAL_BYTES, Result, SampledDrone, SkybrushError,
+    natural_cmp,
 };
 
 /// Appends a coordinate rounded to millimetres, trailing zeros trimmed: `-2.5`,
@@ -139,6 +140,13 @@ pub fn validate_drone(drone: &SampledDrone) -> Result<()> {
             i + 1,
             drone.times_ms[i + 1],
             drone.times_ms[i]
+        )));
+    }
+    if let Some(&last) = drone.times_ms.last()
+        && last > MAX_TIME_MS
+    {
+        return Err(fail(format!(
+            "last sample at {last} ms, after the latest the reader accepts, {MAX_TIME_MS} ms"
         )));
     }
     if let Some(i) = drone.positions.iter().position(|p| {

@@ -225,6 +225,34 @@ pub fn validate_fps(option: &str, fps: f64) -> Result<(), ShowError> {
     }
 }
 
+/// Sample rates `design` writes a Skybrush zip at, frames per second: 4 to 50. Below 4
+/// (Skybrush's default, and the quarter-second quantum of every transition's timing)
+/// the samples no longer carry the designed moves: the shortest moves fall between two
+/// samples and the curve through the samples strays from the design. Above 50 (a
+/// 20 ms frame, Skybrush's light-program unit) nothing is gained: the check reads
+/// velocities and accelerations over a 0.25 s window, whatever the rate, and the
+/// files only grow. Within the range the millimetre rounding of the positions moves
+/// what the check measures by at most its stated slack (docs/design.md, "Checking a
+/// sampled show").
+pub const DESIGN_FPS: std::ops::RangeInclusive<f64> = 4.0..=50.0;
+
+/// Check the sample rate `design` writes at ([`DESIGN_FPS`]).
+pub fn validate_design_fps(option: &str, fps: f64) -> Result<(), ShowError> {
+    if fps.is_finite() && DESIGN_FPS.contains(&fps) {
+        Ok(())
+    } else {
+        Err(ShowError::Invalid {
+            field: option.to_string(),
+            message: format!(
+                "{fps}; a designed show is written at {} to {} frames per second: fewer \
+                 samples cannot carry its shortest moves, more add only size",
+                DESIGN_FPS.start(),
+                DESIGN_FPS.end()
+            ),
+        })
+    }
+}
+
 /// Create the directory an output file goes into.
 fn ensure_parent(path: &Path) -> Result<(), ShowError> {
     match path.parent() {
@@ -238,9 +266,28 @@ fn ensure_parent(path: &Path) -> Result<(), ShowError> {
     }
 }
 
-/// Write a show as a Skybrush zipped CSV sampled at `fps`.
+/// Most samples (drones × sample times) a Skybrush zip is written with: 2·10⁸, about
+/// 7 GB while they are held; a 10,000-drone show of 20 minutes at 4 fps is 4.8·10⁷.
+pub const MAX_WRITTEN_SAMPLES: f64 = 2e8;
+
+/// Write a show as a Skybrush zipped CSV sampled at `fps`, refusing (before sampling) a
+/// show that would make more than [`MAX_WRITTEN_SAMPLES`] samples.
 pub fn write_skybrush(show: &Show, path: &Path, fps: f64) -> Result<(), ShowError> {
     validate_fps("--fps", fps)?;
+    let per_drone = (show.duration_s * fps).floor() + 2.0;
+    let samples = per_drone * show.drones.len() as f64;
+    if !samples.is_finite() || samples > MAX_WRITTEN_SAMPLES {
+        return Err(ShowError::Invalid {
+            field: "--fps".into(),
+            message: format!(
+                "{fps} frames per second over {:.2} s for {} drones is {samples:.0} samples, \
+                 more than the {MAX_WRITTEN_SAMPLES:.0} a show file is written with: lower \
+                 the fps",
+                show.duration_s,
+                show.drones.len()
+            ),
+        });
+    }
     ensure_parent(path)?;
     skybrush::write_zip(path, &show.to_samples(fps)).map_err(|e| ShowError::Write {
         path: path.display().to_string(),

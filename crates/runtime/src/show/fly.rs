@@ -96,9 +96,21 @@ pub fn load_scenario(
                 path: shown.clone(),
                 message: format!("show: {e}"),
             })?;
+    let invalid = |e: swarmshow_core::validation::Invalid| ConfigError::Invalid {
+        path: shown.clone(),
+        field: e.field,
+        message: e.message,
+    };
+    // Every number of `[show]` that sizes work is bounded before the show is loaded,
+    // laid out with its spares or sampled over its duration.
+    cfg.validate().map_err(invalid)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let show_path = swarmshow_core::show::storyboard::Storyboard::resolve(base, &cfg.file);
     let loaded = load_show(&show_path, workers, &mut |_, _| {})?;
+    cfg.validate_spares(loaded.show.drones.len())
+        .map_err(invalid)?;
+    cfg.validate_duration(loaded.show.duration_s)
+        .map_err(invalid)?;
     let flight = ShowFlight::from_show(&loaded.show).with_spares(cfg.spares);
     let mut scenario = resolve(value, &cfg, &loaded.show, &flight, &shown)?.into_inner();
     let flight = std::sync::Arc::new(flight);

@@ -11,12 +11,19 @@
 //! - `max_speed_z_up` / `max_speed_z`: climbing faster than the up limit, descending
 //!   faster than `max_speed_z_mps` (two checks, so that each violation has one limit);
 //! - `max_accel`: |a| above `max_accel_mps2`;
+//! - `below_ground`: z more than [`GROUND_TOLERANCE_M`] below the show's ground
+//!   ([`ShowFrames::ground_m`]: the lowest of z = 0 and the drones' home positions);
 //! - `non_finite`: a position, velocity or acceleration component that is NaN or
 //!   infinite (a broken log must not pass silently).
 //!
 //! A value passes when it is within [`LIMIT_TOLERANCE`] (relative) of its limit: a
 //! design placed exactly at a limit (a 3 m lattice moved by a floating-point offset
-//! measures 2.9999999999999996 m) is not a violation. Distances come from the
+//! measures 2.9999999999999996 m) is not a violation. A show read from a file whose
+//! positions are rounded to ±q ([`ShowFrames::rounding_m`]: half a millimetre for a
+//! Skybrush CSV) is read with velocities and accelerations from windowed differences
+//! ([`crate::show::track::SAMPLED_WINDOW_S`]) and each limit gets the absolute slack that
+//! rounding can cause ([`rounding_slack`]), so the verdict does not depend on the rate
+//! the file was sampled at (docs/design.md, "Checking a sampled show"). Distances come from the
 //! uniform grid of [`crate::spatial`], never from all pairs, and the closest pair of the
 //! population is found exactly by widening the grid's radius when no pair lies within
 //! the limit. Frames are evaluated in chunks, in parallel on the threads of the
@@ -33,6 +40,7 @@ use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::Vec3;
+use crate::show::track::SAMPLED_WINDOW_S;
 use crate::workers::Workers;
 
 mod report;
@@ -49,6 +57,11 @@ const CHUNK_FRAMES: u64 = 16;
 /// Relative slack of every limit (10⁻⁹, 3 nm on 3 m): a distance is too small below
 /// `min_distance_m · (1 − tol)`, any other value too large above `limit · (1 + tol)`.
 pub const LIMIT_TOLERANCE: f64 = 1e-9;
+
+/// How far below the ground a drone may be before it counts, m (1 cm: drones stand on
+/// the ground at take-off and landing, and a sampled curve may dip by a few millimetres
+/// between its samples there).
+pub const GROUND_TOLERANCE_M: f64 = 0.01;
 
 /// Largest number of frames a check accepts (a 20-minute show at 4 fps has 4,801).
 pub const MAX_FRAMES: u64 = 100_000_000;
@@ -89,11 +102,31 @@ impl Default for Limits {
     }
 }
 
+/// Allowed range of each limit (field, lowest, highest, unit). The lowest values are far
+/// below any show's (Skybrush's defaults are 3 m, 10 m/s, 2 m/s, 4 m/s²; indoor shows
+/// of small drones keep 0.3 m) and keep the planner's work bounded; the highest are far
+/// above any drone's.
+pub const LIMIT_RANGES: [(&str, f64, f64, &str); 6] = [
+    ("min_distance_m", 0.1, 1000.0, "m"),
+    ("max_altitude_m", 1.0, 10_000.0, "m"),
+    ("max_speed_xy_mps", 0.1, 100.0, "m/s"),
+    ("max_speed_z_mps", 0.1, 100.0, "m/s"),
+    ("max_speed_z_up_mps", 0.1, 100.0, "m/s"),
+    ("max_accel_mps2", 0.1, 100.0, "m/s²"),
+];
+
+fn limit_range(field: &str) -> (f64, f64, &'static str) {
+    LIMIT_RANGES
+        .iter()
+        .find(|r| r.0 == field)
+        .map_or((0.0, f64::INFINITY, ""), |r| (r.1, r.2, r.3))
+}
+
 /// A limit outside its allowed range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LimitsError {
     /// `field` holds `value`, which is outside `allowed`.
-    #[error("limits.{field} = {value}: must be {allowed}")]
+    #[error("limits.{field} = {}: must be {allowed}", crate::validation::number(*value))]
     OutOfRange {
         /// Field name as in the TOML section, e.g. `min_nav_altitude_m`.
         field: &'static str,
@@ -105,28 +138,32 @@ pub enum LimitsError {
 }
 
 impl Limits {
-    /// Checks every field: all finite; distances, speeds and the acceleration > 0;
-    /// 0 ≤ `min_nav_altitude_m` < `max_altitude_m`.
+    /// Checks every field against its range ([`LIMIT_RANGES`]): all finite, within the
+    /// range of real shows; 0 ≤ `min_nav_altitude_m` < `max_altitude_m`. The lower ends
+    /// bound the work a limit implies: the transition planner samples every move at a
+    /// step ∝ `min_distance_m` / speed, and a move takes ∝ distance / speed limit, so a
+    /// limit near zero would make it sample without end.
     pub fn validate(&self) -> Result<(), LimitsError> {
-        let positive = |field: &'static str, value: f64| {
-            if value.is_finite() && value > 0.0 {
+        let within = |field: &'static str, value: f64| {
+            let (lo, hi, unit) = limit_range(field);
+            if value.is_finite() && value >= lo && value <= hi {
                 Ok(())
             } else {
                 Err(LimitsError::OutOfRange {
                     field,
                     value,
-                    allowed: "finite and > 0".into(),
+                    allowed: format!("finite, from {lo} to {hi} {unit}"),
                 })
             }
         };
-        positive("min_distance_m", self.min_distance_m)?;
-        positive("max_altitude_m", self.max_altitude_m)?;
-        positive("max_speed_xy_mps", self.max_speed_xy_mps)?;
-        positive("max_speed_z_mps", self.max_speed_z_mps)?;
+        within("min_distance_m", self.min_distance_m)?;
+        within("max_altitude_m", self.max_altitude_m)?;
+        within("max_speed_xy_mps", self.max_speed_xy_mps)?;
+        within("max_speed_z_mps", self.max_speed_z_mps)?;
         if let Some(up) = self.max_speed_z_up_mps {
-            positive("max_speed_z_up_mps", up)?;
+            within("max_speed_z_up_mps", up)?;
         }
-        positive("max_accel_mps2", self.max_accel_mps2)?;
+        within("max_accel_mps2", self.max_accel_mps2)?;
         let nav = self.min_nav_altitude_m;
         if !(nav.is_finite() && nav >= 0.0 && nav < self.max_altitude_m) {
             return Err(LimitsError::OutOfRange {
@@ -208,6 +245,34 @@ pub trait ShowFrames: Sync {
     fn duration_s(&self) -> f64;
     /// Fill `out[i]` (`out.len() == drones()`) with drone i at time t (0 ≤ t ≤ duration).
     fn fill(&self, t: f64, out: &mut [Kinematics]);
+    /// The ground, m: a drone more than [`GROUND_TOLERANCE_M`] below it is a
+    /// `below_ground` violation (None: not checked).
+    fn ground_m(&self) -> Option<f64> {
+        None
+    }
+    /// Half the resolution the positions were rounded to, m (0: exact trajectories;
+    /// 0.0005 for a Skybrush CSV's millimetres): the limits get [`rounding_slack`].
+    fn rounding_m(&self) -> f64 {
+        0.0
+    }
+}
+
+/// The most rounding of positions to ±`q` m (per axis) can change what the check
+/// measures of `kind`: a distance by 2√3·q; an altitude or height by q; a velocity
+/// from windowed differences over W = [`SAMPLED_WINDOW_S`] by q/W per axis (√2·q/W
+/// horizontally); an acceleration (a second difference with both steps ≥ W) by 4q/W²
+/// per axis, 4√3·q/W² in norm. At q = 0.5 mm: 1.7 mm, 0.5 mm, 2.8 and 2 mm/s,
+/// 0.055 m/s².
+pub fn rounding_slack(kind_name: &str, q: f64) -> f64 {
+    let w = SAMPLED_WINDOW_S;
+    match kind_name {
+        "min_distance" => 2.0 * 3f64.sqrt() * q,
+        "max_altitude" | "below_ground" => q,
+        "max_speed_xy" => 2f64.sqrt() * q / w,
+        "max_speed_z_up" | "max_speed_z" => q / w,
+        "max_accel" => 4.0 * 3f64.sqrt() * q / (w * w),
+        _ => 0.0,
+    }
 }
 
 /// The checks, in report order.
@@ -220,20 +285,22 @@ enum Kind {
     MaxSpeedZ,
     MaxAccel,
     NonFinite,
+    BelowGround,
 }
 
 /// Per-drone checks (all but `MinDistance`), indexing `Acc::drone_runs`.
-const DRONE_KINDS: [Kind; 6] = [
+const DRONE_KINDS: [Kind; 7] = [
     Kind::MaxAltitude,
     Kind::MaxSpeedXy,
     Kind::MaxSpeedZUp,
     Kind::MaxSpeedZ,
     Kind::MaxAccel,
     Kind::NonFinite,
+    Kind::BelowGround,
 ];
 
 impl Kind {
-    const ALL: [Kind; 7] = [
+    const ALL: [Kind; 8] = [
         Kind::MinDistance,
         Kind::MaxAltitude,
         Kind::MaxSpeedXy,
@@ -241,6 +308,7 @@ impl Kind {
         Kind::MaxSpeedZ,
         Kind::MaxAccel,
         Kind::NonFinite,
+        Kind::BelowGround,
     ];
 
     fn name(self) -> &'static str {
@@ -252,6 +320,7 @@ impl Kind {
             Kind::MaxSpeedZ => "max_speed_z",
             Kind::MaxAccel => "max_accel",
             Kind::NonFinite => "non_finite",
+            Kind::BelowGround => "below_ground",
         }
     }
 
@@ -263,15 +332,19 @@ impl Kind {
             Kind::MaxSpeedZUp => limits.max_speed_z_up(),
             Kind::MaxSpeedZ => limits.max_speed_z_mps,
             Kind::MaxAccel => limits.max_accel_mps2,
-            Kind::NonFinite => 0.0,
+            // The ground is the show's, not a limit's: `Violation::limit` takes it from
+            // the show.
+            Kind::NonFinite | Kind::BelowGround => 0.0,
         }
     }
 
-    /// The value at which `limit` is broken ([`LIMIT_TOLERANCE`]).
-    fn threshold(self, limits: &Limits) -> f64 {
+    /// The value at which `limit` is broken ([`LIMIT_TOLERANCE`], and the
+    /// [`rounding_slack`] of positions rounded to ±`q`).
+    fn threshold(self, limits: &Limits, q: f64) -> f64 {
+        let slack = rounding_slack(self.name(), q);
         match self {
-            Kind::MinDistance => limits.min_distance_m * (1.0 - LIMIT_TOLERANCE),
-            other => other.limit(limits) * (1.0 + LIMIT_TOLERANCE),
+            Kind::MinDistance => limits.min_distance_m * (1.0 - LIMIT_TOLERANCE) - slack,
+            other => other.limit(limits) * (1.0 + LIMIT_TOLERANCE) + slack,
         }
     }
 }
@@ -281,7 +354,7 @@ impl Kind {
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Violation {
     /// "min_distance", "max_altitude", "max_speed_xy", "max_speed_z_up" (climbing),
-    /// "max_speed_z" (descending), "max_accel" or "non_finite".
+    /// "max_speed_z" (descending), "max_accel", "non_finite" or "below_ground".
     pub check: String,
     /// The drone, or the two drones of a pair (lower index first).
     pub drones: Vec<String>,
@@ -290,11 +363,13 @@ pub struct Violation {
     /// Last violating sample, s.
     pub t_last_s: f64,
     /// Worst value: the smallest distance (m) for `min_distance`, else the largest
-    /// altitude (m), speed (m/s, positive both ways) or |a| (m/s²); 0 for `non_finite`.
+    /// altitude (m), speed (m/s, positive both ways) or |a| (m/s²); 0 for `non_finite`;
+    /// the lowest height (m) for `below_ground`.
     pub worst: f64,
     /// Time of the worst value (its first occurrence), s.
     pub t_worst_s: f64,
-    /// The limit broken, in the unit of `worst` (0 for `non_finite`).
+    /// The limit broken, in the unit of `worst` (0 for `non_finite`, the ground's height
+    /// for `below_ground`).
     pub limit: f64,
     /// Number of violating samples.
     pub frames: u64,
@@ -315,6 +390,11 @@ pub struct Report {
     pub frames: u64,
     /// The limits checked against.
     pub limits: Limits,
+    /// The ground a drone must not go below, m (None: not checked).
+    pub ground_m: Option<f64>,
+    /// Half the resolution of the show's positions, m (0 for exact trajectories): the
+    /// limits were widened by what that rounding can cause.
+    pub rounding_m: f64,
     /// Smallest distance between two drones both at or above the minimum navigation
     /// altitude, m.
     pub min_distance_m: Option<f64>,
@@ -487,7 +567,10 @@ fn build_report(show: &dyn ShowFrames, limits: &Limits, s: &Schedule, acc: Acc) 
                 t_last_s: s.time(run.last),
                 worst: run.worst,
                 t_worst_s: s.time(run.worst_frame),
-                limit: kind.limit(limits),
+                limit: match kind {
+                    Kind::BelowGround => show.ground_m().unwrap_or(0.0),
+                    _ => kind.limit(limits),
+                },
                 frames: run.frames,
             },
         ));
@@ -522,6 +605,8 @@ fn build_report(show: &dyn ShowFrames, limits: &Limits, s: &Schedule, acc: Acc) 
         fps: s.fps,
         frames: s.frames(),
         limits: limits.clone(),
+        ground_m: show.ground_m(),
+        rounding_m: show.rounding_m(),
         min_distance_m: acc.closest.map(|c| c.d),
         min_distance_pair: acc.closest.map(|c| [name(c.i), name(c.j)]),
         min_distance_t_s: acc.closest.map(|c| s.time(c.frame)),

@@ -102,6 +102,16 @@ impl fmt::Display for Report {
             self.max_accel_t_s,
             "max_accel",
         )?;
+        if count("below_ground") > 0 {
+            row(
+                "below ground",
+                "-".into(),
+                format!(">= {:.3} m", self.ground_m.unwrap_or(0.0)),
+                "-".into(),
+                None,
+                "below_ground",
+            )?;
+        }
         if count("non_finite") > 0 {
             row(
                 "non-finite samples",

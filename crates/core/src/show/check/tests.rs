@@ -369,3 +369,136 @@ fn progress_reaches_the_total() {
         assert_eq!(calls.last(), Some(&(r.frames, r.frames)));
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+
+    /// Property "tiny limits are refused": any limit set to a positive value below its
+    /// allowed minimum (down to 10⁻³⁰⁰) is refused by validation, naming that field and
+    /// its range; the planner and the check never see it.
+    #[test]
+    fn tiny_positive_limits_are_refused(
+        field in 0usize..6,
+        exponent in -300.0f64..-1.0,
+        mantissa in 1.0f64..9.99,
+    ) {
+        let value = mantissa * 10f64.powf(exponent);
+        let mut l = Limits::default();
+        let name = LIMIT_RANGES[field].0;
+        match name {
+            "min_distance_m" => l.min_distance_m = value,
+            "max_altitude_m" => {
+                l.max_altitude_m = value;
+                l.min_nav_altitude_m = 0.0;
+            }
+            "max_speed_xy_mps" => l.max_speed_xy_mps = value,
+            "max_speed_z_mps" => l.max_speed_z_mps = value,
+            "max_speed_z_up_mps" => l.max_speed_z_up_mps = Some(value),
+            _ => l.max_accel_mps2 = value,
+        }
+        let err = l.validate().expect_err("a tiny limit");
+        let LimitsError::OutOfRange { field: got, .. } = &err;
+        proptest::prop_assert_eq!(*got, name);
+        let text = err.to_string();
+        proptest::prop_assert!(text.contains(name) && text.contains("from"), "{}", text);
+    }
+}
+
+/// A show with a ground: what `Show` reports for itself.
+struct Grounded<F: Fn(usize, f64) -> Kinematics + Sync>(FnShow<F>, f64);
+
+impl<F: Fn(usize, f64) -> Kinematics + Sync> ShowFrames for Grounded<F> {
+    fn drones(&self) -> usize {
+        self.0.drones()
+    }
+    fn name(&self, i: usize) -> String {
+        self.0.name(i)
+    }
+    fn duration_s(&self) -> f64 {
+        self.0.duration_s()
+    }
+    fn fill(&self, t: f64, out: &mut [Kinematics]) {
+        self.0.fill(t, out)
+    }
+    fn ground_m(&self) -> Option<f64> {
+        Some(self.1)
+    }
+}
+
+/// A drone below the ground (by more than the tolerance) is a `below_ground`
+/// violation naming the drone, its first and worst time and its lowest height; one
+/// within the tolerance, or a show without a ground, is not.
+#[test]
+fn below_ground_is_a_violation() {
+    // Drone 2 dips to z = −50 m at t = 5 s (a V over [3, 7] s); drone 1 rests 5 mm
+    // below the ground (within the 1 cm tolerance).
+    let f = |i: usize, t: f64| {
+        let z = if i == 1 {
+            -50.0 * (1.0 - (t - 5.0).abs() / 2.0).max(0.0)
+        } else {
+            -0.005
+        };
+        at(Vec3::new(10.0 * i as f64, 0.0, z))
+    };
+    let show = Grounded(
+        FnShow {
+            drones: 2,
+            duration: 10.0,
+            f,
+        },
+        0.0,
+    );
+    let r = run(&show, &Limits::default(), 4.0);
+    assert_eq!(r.violation_counts["below_ground"], 1, "{r}");
+    let v = &r.violations[0];
+    assert_eq!(v.check, "below_ground");
+    assert_eq!(v.drones, vec!["Drone 2".to_string()]);
+    assert_eq!((v.t_first_s, v.t_worst_s, v.worst), (3.25, 5.0, -50.0));
+    assert_eq!(v.limit, 0.0);
+    assert_eq!(r.ground_m, Some(0.0));
+    assert!(r.to_string().contains("below ground"), "{r}");
+    // The ground is the show's: lowered to −60 m, nothing is below it.
+    let deep = Grounded(
+        FnShow {
+            drones: 2,
+            duration: 10.0,
+            f,
+        },
+        -60.0,
+    );
+    assert!(run(&deep, &Limits::default(), 4.0).passed());
+    // Without a ground (a function show), not checked.
+    let free = FnShow {
+        drones: 2,
+        duration: 10.0,
+        f,
+    };
+    assert!(run(&free, &Limits::default(), 4.0).passed());
+}
+
+/// The slack of each check for positions rounded to ±q is what the module docs state:
+/// 2√3·q, q, √2·q/W, q/W, 4√3·q/W²; zero for exact shows.
+#[test]
+fn rounding_slack_is_as_stated() {
+    let q = 0.0005;
+    let w = SAMPLED_WINDOW_S;
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-15;
+    assert!(close(
+        rounding_slack("min_distance", q),
+        2.0 * 3f64.sqrt() * q
+    ));
+    assert!(close(rounding_slack("max_altitude", q), q));
+    assert!(close(
+        rounding_slack("max_speed_xy", q),
+        2f64.sqrt() * q / w
+    ));
+    assert!(close(rounding_slack("max_speed_z", q), q / w));
+    assert!(close(
+        rounding_slack("max_accel", q),
+        4.0 * 3f64.sqrt() * q / (w * w)
+    ));
+    assert!(rounding_slack("max_accel", q) < 0.06);
+    for k in Kind::ALL {
+        assert_eq!(rounding_slack(k.name(), 0.0), 0.0);
+    }
+}

@@ -163,13 +163,16 @@ pub(super) const PEAK_UP: usize = 2;
 pub(super) const PEAK_DOWN: usize = 3;
 pub(super) const PEAK_ACC: usize = 4;
 
+/// Index of `below_ground` in `Acc::drone_runs` (`DRONE_KINDS` order).
+const BELOW_GROUND_RUNS: usize = 6;
+
 /// Everything one worker accumulates over its frames.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Acc {
     pub(super) peaks: [Option<Peak>; 5],
     pub(super) closest: Option<Closest>,
     /// Per-drone violation runs, `DRONE_KINDS` order.
-    pub(super) drone_runs: [Vec<Option<Run>>; 6],
+    pub(super) drone_runs: [Vec<Option<Run>>; 7],
     /// Too-close pairs (i < j).
     pub(super) pair_runs: BTreeMap<(u32, u32), Run>,
     /// Largest count of close pairs in a frame and that frame (earliest on ties).
@@ -206,12 +209,14 @@ impl Acc {
         if let Some(c) = other.closest {
             offer_closest(&mut self.closest, c);
         }
-        for (mine, theirs) in self.drone_runs.iter_mut().zip(other.drone_runs) {
+        for (k, (mine, theirs)) in self.drone_runs.iter_mut().zip(other.drone_runs).enumerate() {
+            // Lower is worse only below the ground.
+            let low_is_bad = k == BELOW_GROUND_RUNS;
             for (m, t) in mine.iter_mut().zip(theirs) {
                 if let Some(t) = t {
                     match m {
                         None => *m = Some(t),
-                        Some(run) => run.merge(&t, false),
+                        Some(run) => run.merge(&t, low_is_bad),
                     }
                 }
             }
@@ -283,6 +288,7 @@ impl<'a> Worker<'a> {
 
     fn per_drone(&mut self, frame: u64) {
         let l = self.limits;
+        let q = self.show.rounding_m();
         let [max_alt, max_xy, max_up, max_down, max_acc] = [
             Kind::MaxAltitude,
             Kind::MaxSpeedXy,
@@ -290,7 +296,11 @@ impl<'a> Worker<'a> {
             Kind::MaxSpeedZ,
             Kind::MaxAccel,
         ]
-        .map(|k| k.threshold(l));
+        .map(|k| k.threshold(l, q));
+        let ground = self
+            .show
+            .ground_m()
+            .map(|g| g - super::GROUND_TOLERANCE_M - super::rounding_slack("below_ground", q));
         let acc = &mut self.acc;
         for (i, k) in self.kin.iter().enumerate() {
             let drone = i as u32;
@@ -343,12 +353,18 @@ impl<'a> Worker<'a> {
             if !(finite(&k.p) && finite(&k.v) && a_ok) {
                 hit(&mut runs[5][i], frame, 0.0, false);
             }
+            if let Some(g) = ground
+                && z.is_finite()
+                && z < g
+            {
+                hit(&mut runs[BELOW_GROUND_RUNS][i], frame, z, true);
+            }
         }
     }
 
     fn distances(&mut self, frame: u64) {
         let limit = self.limits.min_distance_m;
-        let too_close = Kind::MinDistance.threshold(self.limits);
+        let too_close = Kind::MinDistance.threshold(self.limits, self.show.rounding_m());
         let nav = self.limits.min_nav_altitude_m;
         self.pos.clear();
         self.pos.extend(self.kin.iter().map(|k| k.p));
@@ -620,7 +636,7 @@ mod tests {
                     if best.is_none_or(|b| d < b.0) {
                         best = Some((d, t, i as u32, j as u32));
                     }
-                    if d < Kind::MinDistance.threshold(limits) {
+                    if d < Kind::MinDistance.threshold(limits, 0.0) {
                         let e = pairs.entry((i as u32, j as u32)).or_insert((t, t, d));
                         e.1 = t;
                         e.2 = e.2.min(d);
