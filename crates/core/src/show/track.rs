@@ -183,7 +183,7 @@ impl SampledPath {
     }
 
     /// Position (the Hermite curve) with the velocity and acceleration the safety check
-    /// uses: [`Self::knot_rates`] at the samples, linear in between (so bounded by their
+    /// uses: the windowed differences at the samples, linear in between (so bounded by their
     /// values at the two samples). At rest outside the samples' time span.
     pub fn eval_windowed(&self, t: f64) -> Kinematics {
         let n = self.times.len();
