@@ -862,3 +862,55 @@ fn travel_plan(
         error: Box::new(error),
     })
 }
+
+#[cfg(test)]
+mod bound_tests {
+    //! Contract: a storyboard whose timeline would pass a day, or whose formation lies
+    //! below the ground, is refused while it is compiled, naming the step.
+    use super::*;
+    use crate::show::storyboard::Storyboard;
+
+    fn board(hold_s: f64, z: f64) -> Storyboard {
+        let step = |name: &str| {
+            format!(
+                "[[steps]]\nkind = \"formation\"\nname = \"{name}\"\nhold_s = {hold_s}\n\
+                 [[steps.parts]]\nshape = \"line\"\nspacing_m = 5.0\ncenter = [0.0, 0.0, {z}]\n"
+            )
+        };
+        let text = format!(
+            "name = \"b\"\n[home]\nrows = 2\ncols = 2\nspacing_m = 4.0\n{}{}",
+            step("a"),
+            step("b")
+        );
+        Storyboard::from_toml(&text, "b.toml").expect("valid")
+    }
+
+    fn compiled(b: &Storyboard) -> Result<Design, DesignError> {
+        compile(b, &FormationFiles::new(), Workers::Here, &mut |_, _| {})
+    }
+
+    /// Two holds of a day each: refused at the second step, before it is planned.
+    #[test]
+    fn a_show_longer_than_a_day_is_refused() {
+        assert!(compiled(&board(10.0, 20.0)).is_ok());
+        match compiled(&board(86_400.0, 20.0)) {
+            Err(DesignError::Formation { field, message }) => {
+                assert_eq!(field, "steps[1]");
+                assert!(message.contains("86400"), "{message}");
+            }
+            other => panic!("{:?}", other.map(|d| d.show.duration_s)),
+        }
+    }
+
+    /// A formation 50 m below the ground is refused naming the step and the height.
+    #[test]
+    fn a_formation_below_the_ground_is_refused() {
+        match compiled(&board(1.0, -50.0)) {
+            Err(DesignError::Formation { field, message }) => {
+                assert_eq!(field, "steps[0]");
+                assert!(message.contains("z = -50.000 m"), "{message}");
+            }
+            other => panic!("{:?}", other.map(|d| d.show.duration_s)),
+        }
+    }
+}

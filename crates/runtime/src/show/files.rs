@@ -407,3 +407,43 @@ pub fn design_json(report: &Report, entries: &[EntryReport]) -> String {
 pub fn default_output(show: &Show) -> PathBuf {
     Path::new("runs").join(&show.name).join("show.zip")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarmshow_core::Vec3;
+    use swarmshow_core::show::ShowDrone;
+    use swarmshow_core::show::track::{ColourTrack, Track};
+
+    /// A show too large to sample at the rate asked is refused before it is sampled,
+    /// naming the flag and the sample count; the output is never created.
+    #[test]
+    fn a_zip_of_too_many_samples_is_refused_before_sampling() {
+        let drones = (0..1000)
+            .map(|i| ShowDrone {
+                name: format!("Drone {}", i + 1),
+                home: Vec3::new(i as f64, 0.0, 0.0),
+                track: Track::at_rest(Vec3::new(i as f64, 0.0, 0.0)),
+                colour: ColourTrack::constant([255, 255, 255]),
+            })
+            .collect();
+        let show = Show {
+            name: "big".into(),
+            drones,
+            timeline: Vec::new(),
+            limits: Limits::default(),
+            obstacles: Vec::new(),
+            airspace: None,
+            duration_s: 86_400.0,
+        };
+        let out = std::env::temp_dir().join(format!("swarmshow-big-{}.zip", std::process::id()));
+        match write_skybrush(&show, &out, 50.0) {
+            Err(ShowError::Invalid { field, message }) => {
+                assert_eq!(field, "--fps");
+                assert!(message.contains("4320002000 samples"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(!out.exists());
+    }
+}
