@@ -235,14 +235,15 @@ fn judge(
             tail(&out.stderr)
         ));
     }
+    // Every input is still there, byte for byte. New files may appear: a run
+    // directory's default outputs (RUN/view.html, RUN/plots) live beside its records.
     let after = snapshot(inputs_dir);
-    if &after != inputs_before {
-        let changed: Vec<String> = inputs_before
-            .keys()
-            .chain(after.keys())
-            .filter(|p| inputs_before.get(*p) != after.get(*p))
-            .map(|p| p.display().to_string())
-            .collect();
+    let changed: Vec<String> = inputs_before
+        .iter()
+        .filter(|(p, bytes)| after.get(*p) != Some(*bytes))
+        .map(|(p, _)| p.display().to_string())
+        .collect();
+    if !changed.is_empty() {
         return Err(format!(
             "{case}: inputs changed: {}\nstderr: {}",
             changed.join(", "),
@@ -520,9 +521,14 @@ fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) {
     let file = std::fs::File::create(path).unwrap();
     let mut z = zip::ZipWriter::new(file);
     for (name, text) in entries {
-        z.start_file(name.as_str(), zip::write::SimpleFileOptions::default())
-            .unwrap();
-        z.write_all(text).unwrap();
+        // zip refuses a second entry of the same name (a rename onto another entry's
+        // name): that entry is left out.
+        if z
+            .start_file(name.as_str(), zip::write::SimpleFileOptions::default())
+            .is_ok()
+        {
+            z.write_all(text).unwrap();
+        }
     }
     z.finish().unwrap();
 }

@@ -208,10 +208,12 @@ pub fn compile(
 
     for (k, step) in board.steps.iter().enumerate() {
         let at = format!("steps[{k}]");
+        check_show_length(&at, t)?;
         match step {
             StepConfig::Formation(f) => {
                 let points = formation_points(board, &at, f, n, files)?;
                 check_spacing(&at, &f.name, &points.positions, lim)?;
+                check_above_ground(&at, &f.name, &points.positions, board.home.altitude_m)?;
                 check_clear_of_obstacles(&at, &f.name, &points.positions, &board.obstacles, lim)?;
                 if let Some(air) = &board.airspace {
                     check_airspace(&at, &f.name, &points.positions, air)?;
@@ -350,6 +352,7 @@ pub fn compile(
         });
     }
     let end = down_t0 + climb_s;
+    check_show_length("landing", end)?;
     timeline.push(Entry {
         name: "landing".into(),
         kind: EntryKind::Landing,
@@ -652,6 +655,53 @@ fn check_spacing(
     Ok(())
 }
 
+/// Longest show a storyboard may design, s (a day: the latest sample time a Skybrush
+/// file may hold; the record shows last about 20 minutes). Checked as the timeline
+/// grows, so a storyboard of many long holds is refused before it is sampled.
+pub const MAX_SHOW_S: f64 = 86_400.0;
+
+fn check_show_length(at: &str, t: f64) -> Result<(), DesignError> {
+    if t.is_finite() && t <= MAX_SHOW_S {
+        return Ok(());
+    }
+    Err(DesignError::Formation {
+        field: at.to_string(),
+        message: format!(
+            "the show reaches t = {t:.2} s here, past the longest show allowed, {MAX_SHOW_S} s \
+             (24 h): shorten the holds and transitions"
+        ),
+    })
+}
+
+/// Refuse a formation point below the ground: the lower of z = 0 and the home grid's
+/// altitude (what the safety check takes as the ground, `ShowFrames::ground_m`).
+fn check_above_ground(
+    at: &str,
+    name: &str,
+    points: &[Vec3],
+    home_altitude_m: f64,
+) -> Result<(), DesignError> {
+    let ground = home_altitude_m.min(0.0);
+    let lowest = points
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.z.total_cmp(&b.1.z).then(a.0.cmp(&b.0)));
+    if let Some((i, p)) = lowest
+        && p.z < ground
+    {
+        let below = points.iter().filter(|p| p.z < ground).count();
+        return Err(DesignError::Formation {
+            field: at.to_string(),
+            message: format!(
+                "formation \"{name}\": point {i} is at z = {:.3} m, below the ground at \
+                 {ground} m ({below} points below it); raise the parts' center",
+                p.z
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// How close a formation point or a transition path may come to an obstacle's
 /// surface: half the minimum distance between drones.
 fn obstacle_margin(lim: &crate::show::check::Limits) -> f64 {
@@ -811,4 +861,56 @@ fn travel_plan(
         name: tv.name.clone(),
         error: Box::new(error),
     })
+}
+
+#[cfg(test)]
+mod bound_tests {
+    //! Contract: a storyboard whose timeline would pass a day, or whose formation lies
+    //! below the ground, is refused while it is compiled, naming the step.
+    use super::*;
+    use crate::show::storyboard::Storyboard;
+
+    fn board(hold_s: f64, z: f64) -> Storyboard {
+        let step = |name: &str| {
+            format!(
+                "[[steps]]\nkind = \"formation\"\nname = \"{name}\"\nhold_s = {hold_s}\n\
+                 [[steps.parts]]\nshape = \"line\"\nspacing_m = 5.0\ncenter = [0.0, 0.0, {z}]\n"
+            )
+        };
+        let text = format!(
+            "name = \"b\"\n[home]\nrows = 2\ncols = 2\nspacing_m = 4.0\n{}{}",
+            step("a"),
+            step("b")
+        );
+        Storyboard::from_toml(&text, "b.toml").expect("valid")
+    }
+
+    fn compiled(b: &Storyboard) -> Result<Design, DesignError> {
+        compile(b, &FormationFiles::new(), Workers::Here, &mut |_, _| {})
+    }
+
+    /// Two holds of a day each: refused at the second step, before it is planned.
+    #[test]
+    fn a_show_longer_than_a_day_is_refused() {
+        assert!(compiled(&board(10.0, 20.0)).is_ok());
+        match compiled(&board(86_400.0, 20.0)) {
+            Err(DesignError::Formation { field, message }) => {
+                assert_eq!(field, "steps[1]");
+                assert!(message.contains("86400"), "{message}");
+            }
+            other => panic!("{:?}", other.map(|d| d.show.duration_s)),
+        }
+    }
+
+    /// A formation 50 m below the ground is refused naming the step and the height.
+    #[test]
+    fn a_formation_below_the_ground_is_refused() {
+        match compiled(&board(1.0, -50.0)) {
+            Err(DesignError::Formation { field, message }) => {
+                assert_eq!(field, "steps[0]");
+                assert!(message.contains("z = -50.000 m"), "{message}");
+            }
+            other => panic!("{:?}", other.map(|d| d.show.duration_s)),
+        }
+    }
 }

@@ -67,6 +67,14 @@ impl RunData {
     /// Load `log.bin`, `plan.bin` and (when present) `summary.json` of a run directory.
     /// The scenario is the one stored in the log header, i.e. exactly what was flown.
     pub fn load(run_dir: &Path) -> Result<Self> {
+        if !run_dir.is_dir() {
+            return Err(AnalysisError::Format {
+                path: run_dir.display().to_string(),
+                message: "not a run directory (a directory holding log.bin, plan.bin and \
+                          scenario.toml)"
+                    .into(),
+            });
+        }
         let log_path = run_dir.join("log.bin");
         if !log_path.exists() {
             return Err(AnalysisError::Format {
