@@ -292,10 +292,20 @@ impl Case {
     /// each; the first broken contract is the case's failure.
     fn run_all(&self, what: &str, commands: &[Vec<String>]) -> Result<(), String> {
         let before = snapshot(&self.inputs());
+        self.run_judged(what, commands, &before)
+    }
+
+    /// [`Case::run_all`], with only the files in `before` held to be inputs.
+    fn run_judged(
+        &self,
+        what: &str,
+        commands: &[Vec<String>],
+        before: &BTreeMap<PathBuf, Option<Vec<u8>>>,
+    ) -> Result<(), String> {
         for args in commands {
             let out = swarmshow(&self.dir, &self.run_id, args);
             let case = format!("{what}: swarmshow {}", args.join(" "));
-            judge(&case, &out, &before, &self.inputs(), &self.dir)?;
+            judge(&case, &out, before, &self.inputs(), &self.dir)?;
         }
         let _ = std::fs::remove_dir_all(&self.dir);
         Ok(())
@@ -765,6 +775,23 @@ fn fuzz_command_lines() {
         // A flight writes its run directory under the case, never over the inputs,
         // unless the line itself asks for that (which the contract refuses).
         let _ = case.out();
-        case.run_all("command line", &[args])
+        // The command's inputs are the paths it is given other than as an output: a
+        // file under inputs/ that the line names only after -o, --out or --json is the
+        // user's to replace.
+        let all = snapshot(&inputs);
+        let named: Vec<PathBuf> = args
+            .iter()
+            .enumerate()
+            .filter(|(i, a)| {
+                a.starts_with("inputs")
+                    && !(*i > 0 && matches!(args[i - 1].as_str(), "-o" | "--out" | "--json"))
+            })
+            .map(|(_, a)| case.dir.join(a))
+            .collect();
+        let before: BTreeMap<_, _> = all
+            .into_iter()
+            .filter(|(p, _)| named.iter().any(|n| p.starts_with(n)))
+            .collect();
+        case.run_judged("command line", &[args], &before)
     });
 }

@@ -32,10 +32,28 @@ fn main() -> ExitCode {
     match dispatch(cli.command) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("swarmshow: error: {e:#}");
+            eprintln!("swarmshow: error: {}", message(&e));
             ExitCode::from(exit::exit_code(&e))
         }
     }
+}
+
+/// The error and its causes, each said once: a library error whose message already
+/// quotes its cause (`plan.bin: No such file or directory`) is not followed by that
+/// cause again.
+fn message(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if text.is_empty() || out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
 }
 
 /// Run the one command the line names.

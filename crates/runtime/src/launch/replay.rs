@@ -145,10 +145,9 @@ pub fn replay(opts: &ReplayOptions) -> Result<ReplayReport> {
             s.faults.extend(losses.faults.iter().cloned());
         })
         .map_err(|e| invalid("losses.toml", e.to_string()))?;
-    let plan = Plan::load(recorded.plan()).map_err(|e| match e {
-        e @ swarmshow_core::planning::PlanError::Format { .. } => invalid("RUN_DIR", e.to_string()),
-        e => e.into(),
-    })?;
+    // A plan.bin that is missing, unreadable or damaged is a fault of the run
+    // directory: bad input.
+    let plan = Plan::load(recorded.plan()).map_err(|e| invalid("RUN_DIR", e.to_string()))?;
     check_log(&recorded, &summary.hash)?;
     let out = opts
         .out
