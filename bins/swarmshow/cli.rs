@@ -4,8 +4,8 @@
 use clap::{Parser, Subcommand};
 
 use crate::commands::{
-    analyze, bench, check, compare, design, export, host_agent, hosts, launch, plan, plot, replay,
-    run, view,
+    analyze, bench, check, clean, compare, design, export, host_agent, hosts, launch, plan, plot,
+    replay, run, view,
 };
 
 #[derive(Parser)]
@@ -38,6 +38,7 @@ pub enum Command {
     Analyze(analyze::AnalyzeArgs),
     Plot(plot::PlotArgs),
     Compare(compare::CompareArgs),
+    Clean(clean::CleanArgs),
 }
 
 impl Command {

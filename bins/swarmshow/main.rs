@@ -5,6 +5,7 @@
 mod cli;
 mod commands;
 mod exit;
+mod interrupt;
 
 use std::process::ExitCode;
 
@@ -13,8 +14,8 @@ use clap::Parser;
 
 use cli::{Cli, Command};
 use commands::{
-    analyze, bench, check, compare, design, export, host_agent, hosts, launch, plan, plot, replay,
-    run, view,
+    analyze, bench, check, clean, compare, design, export, host_agent, hosts, launch, plan, plot,
+    replay, run, view,
 };
 
 fn main() -> ExitCode {
@@ -28,6 +29,8 @@ fn main() -> ExitCode {
         unsafe {
             libc::signal(libc::SIGPIPE, libc::SIG_DFL);
         }
+        // An interrupted command removes its partial files before it exits.
+        interrupt::remove_partials_on_termination();
     }
     match dispatch(cli.command) {
         Ok(code) => code,
@@ -55,5 +58,6 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Analyze(args) => analyze::analyze(args),
         Command::Plot(args) => plot::plot(args),
         Command::Compare(args) => compare::compare(args),
+        Command::Clean(args) => clean::clean(args),
     }
 }

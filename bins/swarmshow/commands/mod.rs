@@ -5,6 +5,7 @@
 pub mod analyze;
 pub mod bench;
 pub mod check;
+pub mod clean;
 pub mod compare;
 pub mod design;
 pub mod export;

@@ -9,6 +9,9 @@
 //! [`write_atomic`]. Nothing else in swarmshow renames a file into place.
 //!
 //! A leaf: it depends on nothing, so the formats, the runtime and the tools share it.
+//! [`partials`] lists the partial files alive in the process, for a signal handler.
+
+pub mod partials;
 
 use std::fs::File;
 use std::io::{self, Seek, SeekFrom, Write};
@@ -38,7 +41,8 @@ impl AtomicFile {
     /// Create (or truncate) `<path>.partial`; the error names that file.
     pub fn create(path: &Path) -> Result<Self, (PathBuf, io::Error)> {
         let partial = partial_path(path);
-        let file = File::create(&partial).map_err(|e| (partial.clone(), e))?;
+        let file = partials::register_while(&partial, || File::create(&partial))
+            .map_err(|e| (partial.clone(), e))?;
         Ok(Self {
             file: Some(file),
             partial,
@@ -52,6 +56,7 @@ impl AtomicFile {
     /// still never takes the final name.
     pub fn keep_partial(mut self) -> Self {
         self.keep = true;
+        partials::forget(&self.partial);
         self
     }
 
@@ -109,6 +114,10 @@ impl Drop for AtomicFile {
     fn drop(&mut self) {
         if self.file.take().is_some() && !self.keep {
             let _ = std::fs::remove_file(&self.partial);
+        }
+        // Committed (renamed) or removed: no longer a partial to remove on a signal.
+        if !self.keep {
+            partials::forget(&self.partial);
         }
     }
 }
@@ -183,6 +192,32 @@ mod tests {
         let (at, _) = write_atomic(&path, b"bytes").unwrap_err();
         assert_eq!(at, path);
         assert!(!partial_path(&path).exists());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_partial_is_listed_while_alive_and_not_once_committed_dropped_or_kept() {
+        let d = dir("listed");
+        let listed = |p: &Path| partials::live_partials().iter().any(|q| q == p);
+        let a = AtomicFile::create(&d.join("a")).unwrap();
+        let b = AtomicFile::create(&d.join("b")).unwrap();
+        let c = AtomicFile::create(&d.join("c")).unwrap();
+        let (pa, pb, pc) = (
+            a.partial().to_path_buf(),
+            b.partial().to_path_buf(),
+            c.partial().to_path_buf(),
+        );
+        assert!(listed(&pa) && listed(&pb) && listed(&pc));
+        a.commit().unwrap();
+        drop(b);
+        let c = c.keep_partial();
+        assert!(!listed(&pa) && !listed(&pb) && !listed(&pc));
+        drop(c);
+        assert!(pc.exists(), "a kept partial stays on disk");
+        // A partial that cannot be created is not listed.
+        let bad = d.join("no-such-dir").join("x");
+        assert!(AtomicFile::create(&bad).is_err());
+        assert!(!listed(&partial_path(&bad)));
         std::fs::remove_dir_all(&d).unwrap();
     }
 

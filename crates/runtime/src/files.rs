@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use swarmshow_core::planning::{Plan, PlanError};
 
-pub use swarmshow_files::{AtomicFile, partial_path, write_atomic};
+pub use swarmshow_files::{AtomicFile, partial_path, partials, write_atomic};
 
 fn plan_io((path, source): (PathBuf, std::io::Error)) -> PlanError {
     PlanError::Io { path, source }

@@ -50,8 +50,8 @@ pub use drone::IoxDroneLink;
 pub use plant::{IoxPlantLink, Startup, WaitStats};
 use resources::drone_of_name;
 pub use resources::{
-    CleanupReport, NodeEntry, cleanup_run, cleanup_run_at, leftover_files, leftover_files_at,
-    list_nodes, share_subscribers,
+    CleanupReport, NodeEntry, check_root_at, cleanup_run, cleanup_run_at, leftover_files,
+    leftover_files_at, list_nodes, runs_with_files_at, share_subscribers,
 };
 
 /// Errors of setting up, inspecting or cleaning the iceoryx2 resources of a run.

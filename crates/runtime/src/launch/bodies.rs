@@ -118,9 +118,17 @@ pub fn run_plant_process(opts: &PlantProcessOptions) -> Result<(Summary, PlantSt
     // declared lost, or any after a failure) keeps the files; the launcher or the next
     // run of this id cleans them. A drone that has dropped its ports may still be
     // tearing down its node: after a good flight, give the drones a moment (bounded).
+    // Stopped by a signal (the launcher's, or the kernel's when the launcher died:
+    // `terminate_with_parent`), the drones are being stopped too: wait for them a
+    // little longer, since no launcher may be left to clean up.
+    let patience = match &flown {
+        Ok(_) => Duration::from_millis(500),
+        Err(e) if e.exit_code() == 130 => Duration::from_secs(2),
+        Err(_) => Duration::ZERO,
+    };
     let started = Instant::now();
     while let Err(IoxError::StillRunning { .. }) = iox::cleanup_run(&opts.run_id) {
-        if flown.is_err() || started.elapsed() >= Duration::from_millis(500) {
+        if started.elapsed() >= patience {
             break;
         }
         std::thread::sleep(Duration::from_millis(10));
@@ -319,14 +327,40 @@ pub fn run_drone_process(opts: &DroneProcessOptions) -> Result<DroneExit> {
             opts.drone,
         )
     };
-    let mut link = IoxDroneLink::create(
+    let link = IoxDroneLink::create(
         &opts.run_id,
         &topology,
         opts.drone,
         WaitPolicy::drone().with_env(false)?,
         opts.startup_timeout,
-    )?;
-    Ok(drone_loop(&mut node, &mut link)?)
+    );
+    let (flown, saw_plant) = match link {
+        Ok(mut link) => {
+            let flown = drone_loop(&mut node, &mut link).map_err(super::LaunchError::from);
+            (flown, link.plant_pid().is_some())
+        }
+        Err(e) => (Err(e.into()), false),
+    };
+    // Stopped (or timed out) before any plant came: no plant will remove the run's
+    // files (its bell, iceoryx2's management segment), so the drone does, once its
+    // node is gone (the link was dropped above). `cleanup_run` refuses while any
+    // process of the run is alive, so only the last one out removes anything.
+    if !saw_plant && flown.as_ref().is_err_and(stopped_before_the_plant) {
+        let _ = iox::cleanup_run(&opts.run_id);
+    }
+    flown
+}
+
+/// Whether a drone's error is a termination request or the end of its wait for a
+/// plant that never came.
+fn stopped_before_the_plant(e: &super::LaunchError) -> bool {
+    use swarmshow_transport::TransportError;
+    matches!(
+        e,
+        super::LaunchError::Iox(IoxError::Terminated)
+            | super::LaunchError::Transport(TransportError::Terminated)
+            | super::LaunchError::Transport(TransportError::PeerGone { .. })
+    )
 }
 
 /// Plan `scenario` and write its run directory (`scenario.toml`, `plan.bin`), as the

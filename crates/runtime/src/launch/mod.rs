@@ -14,6 +14,7 @@
 //! - `supervisor.rs`: spawning, reaping and stopping the children;
 //! - `signals.rs`: SIGINT/SIGTERM through `signal-hook`, one flag per launch;
 //! - `bench.rs`: `swarmshow bench`;
+//! - [`clean`]: `swarmshow clean`, what killed runs left in shared memory;
 //! - `agent.rs` (feature `multi-host`): the host agent of a multi-host run, which
 //!   starts and serves the drones of one host;
 //! - [`replay`]: `swarmshow replay`, a run flown again with its unscheduled losses as
@@ -23,6 +24,7 @@
 pub mod agent;
 mod bench;
 mod bodies;
+pub mod clean;
 pub mod replay;
 mod signals;
 mod supervisor;
@@ -465,6 +467,20 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
             invalid(
                 "--run",
                 format!("{e} (host domains add '-h<host>' to the run id)"),
+            )
+        })?;
+    }
+    for (_, root) in &domains {
+        // An unusable root would fail every process only once all are spawned.
+        iox::check_root_at(root.as_deref()).map_err(|(path, reason)| {
+            invalid(
+                "iceoryx2 root",
+                format!(
+                    "{} cannot hold the run's iceoryx2 files: {reason}; set {} to a \
+                     writable directory",
+                    path.display(),
+                    iox::ROOT_VAR
+                ),
             )
         })?;
     }

@@ -26,6 +26,7 @@ impl RunDir {
     pub fn create(dir: &Path, scenario: &ValidScenario, plan: &Plan) -> Result<Self, RunError> {
         let ticks = tick_count(scenario, plan);
         check_flight(scenario, ticks)?;
+        check_writable(dir)?;
         check_log_size(scenario, ticks, dir)?;
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
         let rd = Self {
@@ -146,6 +147,44 @@ fn free_bytes(dir: &Path) -> Option<u64> {
         at = d.parent();
     }
     None
+}
+
+/// Refuse a run directory that cannot be written, naming it, before the disk check
+/// (which would take the zero free blocks of a file system that takes no files, such
+/// as /proc, for a full disk) and before anything is flown: a file is created and
+/// removed in `dir`, or, when it does not exist yet, a directory in its nearest
+/// existing ancestor (which `create_dir_all` will need to write).
+fn check_writable(dir: &Path) -> Result<(), RunError> {
+    let mut at = dir;
+    while !at.exists() {
+        match at.parent() {
+            Some(p) if !p.as_os_str().is_empty() => at = p,
+            _ => {
+                at = Path::new(".");
+                break;
+            }
+        }
+    }
+    let refuse = |what: String| {
+        RunError::Invalid(format!(
+            "the run directory {} cannot be written: {what}; give --out a directory \
+             that can",
+            dir.display()
+        ))
+    };
+    if !at.is_dir() {
+        return Err(refuse(format!("{} is not a directory", at.display())));
+    }
+    let probe = at.join(format!(".swarmshow-write-probe-{}", std::process::id()));
+    let made = if at == dir {
+        std::fs::File::create(&probe).and_then(|_| std::fs::remove_file(&probe))
+    } else {
+        std::fs::create_dir(&probe).and_then(|_| std::fs::remove_dir(&probe))
+    };
+    made.map_err(|e| {
+        let what = if at == dir { "a file" } else { "a directory" };
+        refuse(format!("{} takes no new {what} ({e})", at.display()))
+    })
 }
 
 /// Refuse, before anything is written, a flight whose log would exceed

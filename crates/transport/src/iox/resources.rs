@@ -129,6 +129,76 @@ pub fn leftover_files_at(run_id: &str, root: Option<&std::path::Path>) -> Result
     Ok(out)
 }
 
+/// The run ids that have files in /dev/shm or under the iceoryx2 root `root` (`None`:
+/// iceoryx2's default), sorted: every name of the form `swarmshow_<run id>_...`
+/// ([`run_prefix`]), and the run ids of the files inside node directories. What a run
+/// killed before its cleanup left behind is found here by [`leftover_files_at`] and
+/// removed by [`cleanup_run_at`].
+pub fn runs_with_files_at(root: Option<&std::path::Path>) -> Result<Vec<String>> {
+    // The directories depend on the root only, not on the run's prefix.
+    let cfg = run_config_at("any", root)?;
+    let node_dir = PathBuf::from(cfg.global.node_dir().to_string());
+    let mut ids = Vec::new();
+    let mut note = |name: &std::ffi::OsStr| {
+        let name = name.to_string_lossy();
+        if let Some(id) = name
+            .strip_prefix("swarmshow_")
+            .and_then(|rest| rest.split_once('_'))
+            .map(|(id, _)| id)
+            .filter(|id| super::validate_run_id(id).is_ok())
+        {
+            ids.push(id.to_string());
+        }
+    };
+    for dir in resource_dirs(&cfg) {
+        let entries = match std::fs::read_dir(&dir) {
+            Ok(e) => e,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+            Err(reason) => {
+                return Err(IoxError::Io {
+                    path: dir.display().to_string(),
+                    reason,
+                });
+            }
+        };
+        for e in entries.flatten() {
+            note(&e.file_name());
+            if dir == node_dir && e.path().is_dir() {
+                for f in std::fs::read_dir(e.path()).into_iter().flatten().flatten() {
+                    note(&f.file_name());
+                }
+            }
+        }
+    }
+    ids.sort();
+    ids.dedup();
+    Ok(ids)
+}
+
+/// Check that iceoryx2 can keep a run's files under the root `root` (`None`: iceoryx2's
+/// default) and its shared memory in /dev/shm, before any process relies on it: the
+/// root is created if missing (as iceoryx2 would), and a file is created and removed in
+/// each. The error names the directory and what failed.
+pub fn check_root_at(
+    root: Option<&std::path::Path>,
+) -> std::result::Result<(), (PathBuf, std::io::Error)> {
+    let cfg = run_config_at("any", root)
+        .map_err(|e| (PathBuf::from("/"), std::io::Error::other(e.to_string())))?;
+    let root = PathBuf::from(cfg.global.root_path().to_string());
+    std::fs::create_dir_all(&root).map_err(|e| (root.clone(), e))?;
+    for dir in [root, PathBuf::from("/dev/shm")] {
+        if !dir.is_dir() {
+            let e = std::io::Error::new(std::io::ErrorKind::NotADirectory, "not a directory");
+            return Err((dir, e));
+        }
+        // Not the run prefix: `swarmshow clean` must never take it for a run's file.
+        let probe = dir.join(format!(".swarmshow-probe-{}", std::process::id()));
+        std::fs::File::create(&probe).map_err(|e| (dir.clone(), e))?;
+        let _ = std::fs::remove_file(&probe);
+    }
+    Ok(())
+}
+
 /// Whether directory `dir` holds a file whose name starts with `prefix`.
 fn holds_prefixed(dir: &std::path::Path, prefix: &str) -> bool {
     std::fs::read_dir(dir).is_ok_and(|entries| {
@@ -138,11 +208,12 @@ fn holds_prefixed(dir: &std::path::Path, prefix: &str) -> bool {
     })
 }
 
-/// Remove everything of run `run_id` from /dev/shm and the iceoryx2 root: first the
-/// stale resources of dead nodes (a killed run), then, when no node of the run is
-/// alive, every remaining file with the run's prefix (among them the small
-/// `..._global_mgmt` segment iceoryx2 leaves even after clean exits). Refuses with
-/// [`IoxError::StillRunning`] to touch the files of a run that has live processes.
+/// Remove everything of run `run_id` from /dev/shm and the iceoryx2 root: when no node
+/// of the run is alive, every file with the run's prefix: a killed run's dead nodes'
+/// files with the rest, among them the small `..._global_mgmt` segment iceoryx2 leaves
+/// even after clean exits. Refuses with [`IoxError::StillRunning`] to touch the files
+/// of a run that has live processes (and then removes only the stale resources of its
+/// dead nodes, through iceoryx2).
 pub fn cleanup_run(run_id: &str) -> Result<CleanupReport> {
     cleanup_run_at(run_id, env_root()?.as_deref())
 }
@@ -150,7 +221,14 @@ pub fn cleanup_run(run_id: &str) -> Result<CleanupReport> {
 /// [`cleanup_run`] of a domain under an explicit iceoryx2 root.
 pub fn cleanup_run_at(run_id: &str, root: Option<&std::path::Path>) -> Result<CleanupReport> {
     let cfg = run_config_at(run_id, root)?;
-    let nodes = list_nodes(&cfg, true)?;
+    // Once every node is dead, removing each one's stale resources through iceoryx2
+    // (it opens every service the node used: seconds for a swarm of hundreds) is work
+    // for nothing, since every file of the run goes next; only while the run lives
+    // are the dead nodes' resources released one by one.
+    let mut nodes = list_nodes(&cfg, false)?;
+    if nodes.iter().any(|n| n.alive) {
+        nodes = list_nodes(&cfg, true)?;
+    }
     let mut report = CleanupReport {
         dead_nodes: nodes.iter().filter(|n| !n.alive).count(),
         files: Vec::new(),
@@ -259,6 +337,22 @@ mod tests {
         assert!(report.files.contains(&dir), "{:?}", report.files);
         assert!(!dir.exists(), "the orphaned node directory is removed");
         assert!(leftover_files(&run).expect("listing").is_empty());
+    }
+
+    #[test]
+    fn the_runs_with_files_are_found_by_their_prefix() {
+        let run = format!("u{}-found", std::process::id());
+        let shm = PathBuf::from("/dev/shm").join(format!("{}test", run_prefix(&run)));
+        std::fs::write(&shm, b"").expect("a segment");
+        let found = runs_with_files_at(None).expect("listing");
+        let _ = std::fs::remove_file(&shm);
+        assert!(found.contains(&run), "{found:?}");
+        assert!(
+            found
+                .iter()
+                .all(|id| crate::iox::validate_run_id(id).is_ok()),
+            "{found:?}"
+        );
     }
 
     #[test]
