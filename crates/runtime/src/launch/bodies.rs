@@ -131,7 +131,8 @@ pub fn run_plant_process(opts: &PlantProcessOptions) -> Result<(Summary, PlantSt
         if started.elapsed() >= patience {
             break;
         }
-        std::thread::sleep(Duration::from_millis(10));
+        // Each look lists every node of the run: not too often while they exit.
+        std::thread::sleep(Duration::from_millis(if flown.is_ok() { 10 } else { 50 }));
     }
     flown
 }

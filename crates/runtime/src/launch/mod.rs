@@ -352,6 +352,12 @@ const LOST_GRACE: Duration = Duration::from_millis(500);
 /// notice a dead plant within about a second).
 const DRONE_GRACE: Duration = Duration::from_secs(5);
 
+/// How long the children of an interrupted launch may take to exit after SIGTERM
+/// before they are killed. Hundreds of drones sharing two cores took 2–4 s to tear
+/// down their iceoryx2 ports one by one; killed, they leave files that the cleanup
+/// after them removes in milliseconds, so the launch exits within 5 s of the signal.
+const INTERRUPT_GRACE: Duration = Duration::from_millis(1500);
+
 /// Launch a run: plan, write the run directory, and fly it in the chosen layout. For
 /// `processes`, spawn the plant and one process per drone and supervise them (see the
 /// module docs). Returns the run's summary read back from `summary.json`.
@@ -600,7 +606,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
             break;
         }
         if signals.requested() {
-            children.stop_all(Duration::from_secs(3));
+            children.stop_all(INTERRUPT_GRACE);
             outcome = Some(LaunchError::Interrupted {
                 run_id: run_id.clone(),
                 processes: Vec::new(),
