@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use swarmshow_core::planning::{Plan, PlanError};
 
-pub use swarmshow_files::{AtomicFile, partial_path, write_atomic};
+pub use swarmshow_files::{AtomicFile, partial_path, partials, write_atomic};
 pub use swarmshow_files::{
     InputError, InputLimit, OverwriteError, read_input, read_input_to_string,
     refuse_output_dir_over_inputs, refuse_output_over_inputs,

@@ -14,6 +14,7 @@
 //! - `supervisor.rs`: spawning, reaping and stopping the children;
 //! - `signals.rs`: SIGINT/SIGTERM through `signal-hook`, one flag per launch;
 //! - `bench.rs`: `swarmshow bench`;
+//! - [`clean`]: `swarmshow clean`, what killed runs left in shared memory;
 //! - `agent.rs` (feature `multi-host`): the host agent of a multi-host run, which
 //!   starts and serves the drones of one host;
 //! - [`replay`]: `swarmshow replay`, a run flown again with its unscheduled losses as
@@ -23,6 +24,7 @@
 pub mod agent;
 mod bench;
 mod bodies;
+pub mod clean;
 pub mod replay;
 mod signals;
 mod supervisor;
@@ -351,6 +353,12 @@ const LOST_GRACE: Duration = Duration::from_millis(500);
 /// notice a dead plant within about a second).
 const DRONE_GRACE: Duration = Duration::from_secs(5);
 
+/// How long the children of an interrupted launch may take to exit after SIGTERM
+/// before they are killed. Hundreds of drones sharing two cores took 2–4 s to tear
+/// down their iceoryx2 ports one by one; killed, they leave files that the cleanup
+/// after them removes in milliseconds, so the launch exits within 5 s of the signal.
+const INTERRUPT_GRACE: Duration = Duration::from_millis(1500);
+
 /// Launch a run: plan, write the run directory, and fly it in the chosen layout. For
 /// `processes`, spawn the plant and one process per drone and supervise them (see the
 /// module docs). Returns the run's summary read back from `summary.json`.
@@ -466,6 +474,20 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
             invalid(
                 "--run",
                 format!("{e} (host domains add '-h<host>' to the run id)"),
+            )
+        })?;
+    }
+    for (_, root) in &domains {
+        // An unusable root would fail every process only once all are spawned.
+        iox::check_root_at(root.as_deref()).map_err(|(path, reason)| {
+            invalid(
+                "iceoryx2 root",
+                format!(
+                    "{} cannot hold the run's iceoryx2 files: {reason}; set {} to a \
+                     writable directory",
+                    path.display(),
+                    iox::ROOT_VAR
+                ),
             )
         })?;
     }
@@ -585,7 +607,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport> {
             break;
         }
         if signals.requested() {
-            children.stop_all(Duration::from_secs(3));
+            children.stop_all(INTERRUPT_GRACE);
             outcome = Some(LaunchError::Interrupted {
                 run_id: run_id.clone(),
                 processes: Vec::new(),
