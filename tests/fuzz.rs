@@ -533,8 +533,7 @@ fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) {
     for (name, text) in entries {
         // zip refuses a second entry of the same name (a rename onto another entry's
         // name): that entry is left out.
-        if z
-            .start_file(name.as_str(), zip::write::SimpleFileOptions::default())
+        if z.start_file(name.as_str(), zip::write::SimpleFileOptions::default())
             .is_ok()
         {
             z.write_all(text).unwrap();
