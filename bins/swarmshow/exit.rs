@@ -1,6 +1,8 @@
 //! The exit status of `swarmshow`: 0 done; 1 the command could not complete; 2 bad
 //! input (nothing is flown or written); 3 a run completed with drones lost to faults
-//! that were not scheduled; 4 a show breaks a limit; 130 interrupted. Every library
+//! that were not scheduled; 4 a show breaks a limit; 130 interrupted (a command that
+//! flies nothing exits 128 + the signal's number, 130, 143 or 129, from
+//! `interrupt.rs`). Every library
 //! error the CLI can see says its own status through [`ExitStatus`]; [`exit_code`] is
 //! the one place that asks.
 
