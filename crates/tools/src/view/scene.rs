@@ -482,9 +482,9 @@ impl Scene {
     /// the list of violations is the run's R_s entries (proximity events).
     pub fn from_run(dir: &Path, fps: f64) -> Result<Self, ViewError> {
         let scenario = Scenario::load(&dir.join("scenario.toml"))?;
-        let shown = dir.join("plan.bin").display().to_string();
+        // The plan's error names its file.
         let plan = swarmshow_core::planning::Plan::load(dir.join("plan.bin"))
-            .map_err(|e| ViewError::Input(format!("{shown}: {e}")))?;
+            .map_err(|e| ViewError::Input(e.to_string()))?;
         let log_path = dir.join("log.bin");
         let log = RunLog::read_run(dir)?;
         let n = log.header.drones as usize;

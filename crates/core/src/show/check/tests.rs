@@ -379,7 +379,8 @@ proptest::proptest! {
     #[test]
     fn tiny_positive_limits_are_refused(
         field in 0usize..6,
-        exponent in -300.0f64..-1.0,
+        // Below every range's minimum (0.1 or 1): at most 9.99·10⁻³.
+        exponent in -300.0f64..-2.0,
         mantissa in 1.0f64..9.99,
     ) {
         let value = mantissa * 10f64.powf(exponent);
