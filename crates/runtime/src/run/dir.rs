@@ -196,14 +196,18 @@ fn check_writable(dir: &Path) -> Result<(), RunError> {
     if !at.is_dir() {
         return Err(refuse(format!("{} is not a directory", at.display())));
     }
-    let probe = at.join(format!(".swarmshow-write-probe-{}", std::process::id()));
+    // Unique per call: runs created at once on several threads (`compare`) each probe
+    // with their own name.
+    static PROBES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let probe = at.join(format!(".swarmshow-write-probe-{}-{n}", std::process::id()));
     let made = if at == dir {
         std::fs::File::create(&probe).and_then(|_| std::fs::remove_file(&probe))
     } else {
         std::fs::create_dir(&probe).and_then(|_| std::fs::remove_dir(&probe))
     };
     made.map_err(|e| {
-        let what = if at == dir { "a file" } else { "a directory" };
+        let what = if at == dir { "file" } else { "directory" };
         refuse(format!("{} takes no new {what} ({e})", at.display()))
     })
 }

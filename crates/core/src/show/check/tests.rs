@@ -379,7 +379,7 @@ proptest::proptest! {
     #[test]
     fn tiny_positive_limits_are_refused(
         field in 0usize..6,
-        // Below every range's minimum (0.1 or 1): at most 9.99·10⁻³.
+        // Below every range's minimum (0.1 or 1): under 9.99·10⁻², so below 0.1.
         exponent in -300.0f64..-2.0,
         mantissa in 1.0f64..9.99,
     ) {
