@@ -158,6 +158,28 @@ fn partials_in(dir: &Path) -> Vec<PathBuf> {
 }
 
 /// Wait until the run's partial log holds at least `bytes`.
+/// `swarmshow launch` of a long flight into `base/run`, once its log has grown past
+/// 100 kB: the launcher, the run's real id, and the guard that removes its files.
+fn launch_long(run: &str, base: &Path) -> (Cli, String, RunGuard) {
+    let config = base.join("long.toml");
+    std::fs::write(&config, long_toml(2_000_000)).expect("write the scenario");
+    let out = base.join("run");
+    let mut cli = Cli::start(
+        run,
+        &[
+            "launch",
+            &config.to_string_lossy(),
+            "--out",
+            &out.to_string_lossy(),
+        ],
+        &[],
+    );
+    let real = cli.run_id();
+    let guard = RunGuard(Some(real.clone()));
+    wait_for_log(&out, 100_000, Duration::from_secs(120));
+    (cli, real, guard)
+}
+
 fn wait_for_log(dir: &Path, bytes: u64, quiet: Duration) {
     let partial = dir.join("log.bin.partial");
     wait_until("the run's log to grow", quiet, || {
@@ -340,22 +362,7 @@ fn clean_removes_what_a_sigkilled_launch_left_and_then_finds_nothing() {
     let base = scratch(&run);
     let run2 = run.clone();
     watchdog(&run, Duration::from_secs(300), move || {
-        let config = base.join("long.toml");
-        std::fs::write(&config, long_toml(2_000_000)).expect("write the scenario");
-        let out = base.join("run");
-        let mut cli = Cli::start(
-            &run2,
-            &[
-                "launch",
-                &config.to_string_lossy(),
-                "--out",
-                &out.to_string_lossy(),
-            ],
-            &[],
-        );
-        let real = cli.run_id();
-        let _guard = RunGuard(Some(real.clone()));
-        wait_for_log(&out, 100_000, Duration::from_secs(120));
+        let (mut cli, real, _guard) = launch_long(&run2, &base);
         // Every process of the run at once, as a crash of the machine's session
         // would: nobody is left to clean.
         let mut victims = run_pids(&real);
@@ -414,22 +421,8 @@ fn clean_keeps_the_files_of_a_live_run() {
     let base = scratch(&run);
     let run2 = run.clone();
     watchdog(&run, Duration::from_secs(300), move || {
-        let config = base.join("long.toml");
-        std::fs::write(&config, long_toml(2_000_000)).expect("write the scenario");
+        let (mut cli, real, _guard) = launch_long(&run2, &base);
         let out = base.join("run");
-        let mut cli = Cli::start(
-            &run2,
-            &[
-                "launch",
-                &config.to_string_lossy(),
-                "--out",
-                &out.to_string_lossy(),
-            ],
-            &[],
-        );
-        let real = cli.run_id();
-        let _guard = RunGuard(Some(real.clone()));
-        wait_for_log(&out, 100_000, Duration::from_secs(120));
         let before = leftovers(&real);
         assert!(!before.is_empty(), "a flying run has files");
         let o = swarmshow(&["clean", "--run", &real], &[]);

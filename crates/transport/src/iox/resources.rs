@@ -94,6 +94,19 @@ pub fn leftover_files(run_id: &str) -> Result<Vec<PathBuf>> {
     leftover_files_at(run_id, env_root()?.as_deref())
 }
 
+/// The entries of one of iceoryx2's directories; `None` when it does not exist (no run
+/// has made it yet).
+fn entries_of(dir: &std::path::Path) -> Result<Option<std::fs::ReadDir>> {
+    match std::fs::read_dir(dir) {
+        Ok(e) => Ok(Some(e)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(reason) => Err(IoxError::Io {
+            path: dir.display().to_string(),
+            reason,
+        }),
+    }
+}
+
 /// [`leftover_files`] of a domain under an explicit iceoryx2 root.
 pub fn leftover_files_at(run_id: &str, root: Option<&std::path::Path>) -> Result<Vec<PathBuf>> {
     let cfg = run_config_at(run_id, root)?;
@@ -101,15 +114,8 @@ pub fn leftover_files_at(run_id: &str, root: Option<&std::path::Path>) -> Result
     let node_dir = PathBuf::from(cfg.global.node_dir().to_string());
     let mut out = Vec::new();
     for dir in resource_dirs(&cfg) {
-        let entries = match std::fs::read_dir(&dir) {
-            Ok(e) => e,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
-            Err(reason) => {
-                return Err(IoxError::Io {
-                    path: dir.display().to_string(),
-                    reason,
-                });
-            }
+        let Some(entries) = entries_of(&dir)? else {
+            continue;
         };
         for e in entries.flatten() {
             let path = e.path();
@@ -151,15 +157,8 @@ pub fn runs_with_files_at(root: Option<&std::path::Path>) -> Result<Vec<String>>
         }
     };
     for dir in resource_dirs(&cfg) {
-        let entries = match std::fs::read_dir(&dir) {
-            Ok(e) => e,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
-            Err(reason) => {
-                return Err(IoxError::Io {
-                    path: dir.display().to_string(),
-                    reason,
-                });
-            }
+        let Some(entries) = entries_of(&dir)? else {
+            continue;
         };
         for e in entries.flatten() {
             note(&e.file_name());
