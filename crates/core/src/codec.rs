@@ -63,9 +63,9 @@ pub fn describe_decode(e: &DecodeError) -> String {
                 short_type(type_name)
             )
         }
-        DecodeError::InvalidDuration { .. } | DecodeError::InvalidSystemTime { .. } => {
-            "invalid value for a duration or time (damaged)".into()
-        }
+        // (A time point that does not decode falls to the last arm: the core names no
+        // wall-clock type, docs/design.md §5, and none of our formats holds one.)
+        DecodeError::InvalidDuration { .. } => "invalid value for a duration (damaged)".into(),
         DecodeError::CStringNulError { position } => {
             format!("a text field holds a NUL byte at {position} (damaged)")
         }
