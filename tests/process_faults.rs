@@ -17,16 +17,15 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::thread::JoinHandle;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use swarmshow::analysis::Summary;
 use swarmshow::launch::{LaunchOptions, launch, read_summary};
 use swarmshow::log::{EventKind, RunLog};
 
+use common::cli::{Cli, RunGuard};
 use common::*;
 use swarmshow::rng::SplitMix64;
 
@@ -82,103 +81,13 @@ fn replay(dir: &Path, layout: &str) -> Summary {
     read_summary(&out.join("summary.json")).expect("the replay's summary")
 }
 
-/// A running `swarmshow launch` and the threads collecting its output.
-struct Cli {
-    child: Child,
-    stdout: Option<JoinHandle<String>>,
-    stderr: Option<JoinHandle<Vec<String>>>,
-}
-
-impl Cli {
-    /// Start `swarmshow launch CONFIG --out OUT ARGS...`. `test_run` goes into its
-    /// environment so the watchdog's [`kill_run`] finds the launcher.
-    fn launch(test_run: &str, config: &Path, out: &Path, args: &[&str]) -> Self {
-        let mut child = Command::new(swarmshow_exe())
-            .arg("launch")
-            .arg(config)
-            .arg("--out")
-            .arg(out)
-            .args(args)
-            .env("SWARMSHOW_TEST_LAUNCH_RUN", test_run)
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("start swarmshow launch");
-        let mut so = child.stdout.take().expect("piped");
-        let se = child.stderr.take().expect("piped");
-        let stdout = std::thread::spawn(move || {
-            let mut s = String::new();
-            let _ = so.read_to_string(&mut s);
-            s
-        });
-        let stderr = std::thread::spawn(move || {
-            BufReader::new(se)
-                .lines()
-                .map_while(|l| l.ok())
-                .collect::<Vec<_>>()
-        });
-        Self {
-            child,
-            stdout: Some(stdout),
-            stderr: Some(stderr),
-        }
-    }
-
-    fn pid(&self) -> i32 {
-        self.child.id() as i32
-    }
-
-    /// The run id the launcher gave its processes, once they exist; fails at once,
-    /// with the launcher's output, when it exits before starting them.
-    fn run_id(&mut self) -> String {
-        let mut id = None;
-        let mut exited = None;
-        let pid = self.pid();
-        let child = &mut self.child;
-        wait_until("the launcher's children", Duration::from_secs(60), || {
-            id = run_id_of_children(pid);
-            if id.is_none() {
-                exited = child.try_wait().ok().flatten();
-            }
-            id.is_some() || exited.is_some()
-        });
-        if let Some(status) = exited {
-            let (_, out, err) = self.wait(Duration::from_secs(10));
-            panic!("the launcher exited ({status}) before starting its processes: {out}{err:?}");
-        }
-        id.expect("found")
-    }
-
-    /// Wait (bounded) and return the exit status, stdout and stderr lines.
-    fn wait(&mut self, bound: Duration) -> (std::process::ExitStatus, String, Vec<String>) {
-        let status = wait_child(&mut self.child, "swarmshow launch", bound);
-        let out = self
-            .stdout
-            .take()
-            .and_then(|h| h.join().ok())
-            .unwrap_or_default();
-        let err = self
-            .stderr
-            .take()
-            .and_then(|h| h.join().ok())
-            .unwrap_or_default();
-        (status, out, err)
-    }
-}
-
-/// On unwinding, kill what is left of a run the test discovered (its id is not the
-/// test's own) and remove its shared memory.
-struct RunGuard(Option<String>);
-
-impl Drop for RunGuard {
-    fn drop(&mut self) {
-        if std::thread::panicking()
-            && let Some(run) = &self.0
-        {
-            kill_run(run);
-        }
-    }
+/// `swarmshow launch CONFIG --out OUT ARGS...` ([`Cli::start`]).
+fn launch_cli(test_run: &str, config: &Path, out: &Path, args: &[&str]) -> Cli {
+    let config = config.to_string_lossy();
+    let out = out.to_string_lossy();
+    let mut all = vec!["launch", &*config, "--out", &*out];
+    all.extend_from_slice(args);
+    Cli::start(test_run, &all, &[])
 }
 
 /// Wait until the run's partial log holds at least `bytes`; `false` if the log was
@@ -255,7 +164,7 @@ fn kill_9_of_a_random_drone_at_a_random_moment() {
         // A clean run first: exit 0, and the log's bytes per tick, to aim the kill at
         // a tick of the flight.
         let clean_dir = base.join("clean");
-        let mut cli = Cli::launch(&run2, &config, &clean_dir, &[]);
+        let mut cli = launch_cli(&run2, &config, &clean_dir, &[]);
         let mut guard = RunGuard(Some(cli.run_id()));
         let (status, _, err) = cli.wait(Duration::from_secs(120));
         assert_eq!(status.code(), Some(0), "clean run: {err:?}");
@@ -274,7 +183,7 @@ fn kill_9_of_a_random_drone_at_a_random_moment() {
             let at_tick = range(&mut rng, 300, TICKS - 600);
             println!("run {k}: SIGKILL drone {victim} at about tick {at_tick}");
             let dir = base.join(format!("kill-{k}"));
-            let mut cli = Cli::launch(&run2, &config, &dir, &[]);
+            let mut cli = launch_cli(&run2, &config, &dir, &[]);
             let real = cli.run_id();
             let mut guard = RunGuard(Some(real.clone()));
             let mut pid = None;
@@ -449,7 +358,7 @@ fn sigint_to_the_swarmshow_cli_stops_everything() {
         // Long enough to be interrupted in mid-flight; only the interrupted part flies.
         std::fs::write(&config, long_toml(2_000_000)).expect("write the scenario");
         let out: PathBuf = base.join("run");
-        let mut cli = Cli::launch(&run2, &config, &out, &[]);
+        let mut cli = launch_cli(&run2, &config, &out, &[]);
         let real = cli.run_id();
         let _guard = RunGuard(Some(real.clone()));
         assert!(wait_for_log(&out, 100_000, Duration::from_secs(60)));

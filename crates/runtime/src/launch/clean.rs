@@ -65,7 +65,16 @@ pub fn clean(root: Option<&Path>, only: Option<&str>, dry_run: bool) -> Result<V
             continue;
         }
         let cfg = iox::run_config_at(&run_id, root)?;
-        let nodes = iox::list_nodes(&cfg, false)?;
+        let mut nodes = iox::list_nodes(&cfg, false)?;
+        // In an order a reader expects, not iceoryx2's directory order: the plant (or a
+        // host's agent) first, then the drones by number, then anything else by name.
+        nodes.sort_by_key(|n| {
+            let drone = n
+                .name
+                .strip_prefix("drone-")
+                .and_then(|k| k.parse::<u64>().ok());
+            (n.name.starts_with("drone-"), drone, n.name.clone())
+        });
         let mut live_pids: Vec<i32> = nodes
             .iter()
             .filter(|n| n.alive)
