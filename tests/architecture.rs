@@ -17,7 +17,10 @@ use std::path::{Path, PathBuf};
 const LAYERS: &[(&str, &[&str])] = &[
     ("swarmshow-core", &[]),
     ("swarmshow-files", &[]),
-    ("swarmshow-transport", &["swarmshow-core"]),
+    (
+        "swarmshow-transport",
+        &["swarmshow-core", "swarmshow-files"],
+    ),
     ("swarmshow-formats", &["swarmshow-core", "swarmshow-files"]),
     (
         "swarmshow-runtime",

@@ -12,7 +12,7 @@
 //! enforced while it is read ([`open_input`], [`read_input`]). And no command writes
 //! over its inputs ([`guard`]: [`refuse_output_over_inputs`]).
 //!
-//! A leaf: it depends on nothing but `libc`, so the formats, the runtime
+//! A leaf: it depends on nothing but `libc`, so the transport, the formats, the runtime
 //! and the tools share it. [`partials`] lists the partial files alive in the process,
 //! for a signal handler.
 

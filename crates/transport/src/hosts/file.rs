@@ -1,13 +1,13 @@
 //! The hosts file, `hosts.toml`: one `[[host]]` table per machine, validated on load.
 
 use std::collections::BTreeMap;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 use super::{HostsError, MAX_FILE_BYTES, MAX_HOSTS, MAX_NAME_CHARS, Result};
 use swarmshow_core::msg::MAX_DRONES;
+use swarmshow_files::InputProblem;
 
 /// The hosts file: the machines a multi-host run spans, host 0 first.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -39,50 +39,6 @@ pub struct HostSpec {
     pub iox_root: Option<PathBuf>,
 }
 
-/// Why [`open_regular`] did not open a file.
-enum Opened {
-    Io(std::io::Error),
-    /// What the path names instead ("a FIFO").
-    NotRegular(&'static str),
-}
-
-/// `path` opened for reading if it is a regular file: opened with `O_NONBLOCK` (a FIFO
-/// cannot block the open) and checked on the opened handle. The transport does not
-/// depend on `swarmshow-files` (docs/design.md §1), whose `open_input` the other
-/// crates use for the same; the caller bounds the bytes it reads.
-fn open_regular(path: &Path) -> std::result::Result<std::fs::File, Opened> {
-    use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
-    let kind = |t: std::fs::FileType| {
-        if t.is_fifo() {
-            "a FIFO"
-        } else if t.is_char_device() {
-            "a character device"
-        } else if t.is_block_device() {
-            "a block device"
-        } else if t.is_dir() {
-            "a directory"
-        } else if t.is_socket() {
-            "a socket"
-        } else {
-            "something else"
-        }
-    };
-    let before = std::fs::metadata(path).map_err(Opened::Io)?;
-    if !before.is_file() {
-        return Err(Opened::NotRegular(kind(before.file_type())));
-    }
-    let file = std::fs::OpenOptions::new()
-        .read(true)
-        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
-        .open(path)
-        .map_err(Opened::Io)?;
-    let meta = file.metadata().map_err(Opened::Io)?;
-    if !meta.is_file() {
-        return Err(Opened::NotRegular(kind(meta.file_type())));
-    }
-    Ok(file)
-}
-
 impl HostsFile {
     /// Read, parse and validate a hosts file; refuses files over [`MAX_FILE_BYTES`].
     pub fn load(path: &Path) -> Result<HostsFile> {
@@ -91,29 +47,20 @@ impl HostsFile {
             path: shown.clone(),
             reason,
         };
-        let file = open_regular(path).map_err(|e| match e {
-            Opened::Io(e) => io(e),
-            Opened::NotRegular(what) => HostsError::Parse {
-                path: shown.clone(),
-                message: format!(
-                    "is {what}, not a regular file; swarmshow reads only regular files"
-                ),
-            },
-        })?;
-        let mut bytes = Vec::new();
-        file.take(MAX_FILE_BYTES + 1)
-            .read_to_end(&mut bytes)
-            .map_err(io)?;
-        if bytes.len() as u64 > MAX_FILE_BYTES {
-            return Err(HostsError::TooLarge {
-                path: shown,
-                limit: MAX_FILE_BYTES,
-            });
-        }
-        let text = String::from_utf8(bytes).map_err(|e| HostsError::Parse {
-            path: shown.clone(),
-            message: format!("not UTF-8 text: {e}"),
-        })?;
+        // Only a regular file, at most MAX_FILE_BYTES, counted while it is read.
+        let limit = swarmshow_files::InputLimit::new(MAX_FILE_BYTES, "a hosts file");
+        let text =
+            swarmshow_files::read_input_to_string(path, limit).map_err(|e| match e.problem() {
+                InputProblem::TooLarge(_) => HostsError::TooLarge {
+                    path: shown.clone(),
+                    limit: MAX_FILE_BYTES,
+                },
+                _ if e.is_refused() => HostsError::Parse {
+                    path: shown.clone(),
+                    message: e.reason(),
+                },
+                _ => io(e.into_io_error()),
+            })?;
         Self::from_toml(&text, &shown)
     }
 
@@ -410,6 +357,17 @@ iox_root = "/tmp/iceoryx2-b/"
         assert!(e.to_string().contains("larger than 1048576 bytes"), "{e}");
         let e = HostsFile::load(&dir.join("missing.toml")).unwrap_err();
         assert!(e.to_string().contains("missing.toml: cannot read"), "{e}");
+        // A FIFO nobody writes to is refused at once, not waited on.
+        let fifo = dir.join("fifo.toml");
+        let c = std::ffi::CString::new(fifo.to_string_lossy().as_bytes()).unwrap();
+        // SAFETY: mkfifo(3) of a NUL-terminated path in this test's own directory.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        let e = HostsFile::load(&fifo).unwrap_err();
+        assert!(matches!(e, HostsError::Parse { .. }), "{e}");
+        assert!(
+            e.to_string().contains("is a FIFO, not a regular file"),
+            "{e}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
