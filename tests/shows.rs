@@ -138,7 +138,7 @@ fn the_failing_example_fails_with_the_violations_it_lists() {
     .expect("check");
     assert!(!report.passed());
     let count = |c: &str| report.violations.iter().filter(|v| v.check == c).count();
-    assert_eq!(count("min_distance"), 20, "{report}");
+    assert_eq!(count("min_distance"), 23, "{report}");
     assert_eq!(count("max_altitude"), 9, "{report}");
     for c in ["max_speed_xy", "max_speed_z", "max_speed_z_up", "max_accel"] {
         assert_eq!(count(c), 0, "{c}: {report}");
@@ -148,8 +148,11 @@ fn the_failing_example_fails_with_the_violations_it_lists() {
         .iter()
         .find(|v| v.check == "min_distance")
         .expect("a close pair");
-    // Takeoff climbs 5 m in 4.75 s; both drones pass 2.5 m at the half-way time.
-    assert!((first.t_first_s - 2.5).abs() < 0.26, "{first:?}");
+    // In the mirrored line's transition (20 s to 40.75 s), not before.
+    assert!(
+        first.t_first_s > 20.0 && first.t_first_s < 40.75,
+        "{first:?}"
+    );
     let alt = report
         .violations
         .iter()

@@ -43,6 +43,11 @@ pub struct BenchArgs {
     /// generated show of each size, e.g. `--shows 100,1000,10000`.
     #[arg(long, value_delimiter = ',', value_name = "N,...")]
     shows: Vec<usize>,
+    /// Instead of flying, time the transition planner: for each size, a grid into a
+    /// cubic lattice spaced √2 × and 1 × the minimum distance (3 m), e.g.
+    /// `--transitions 100,1000,10000`.
+    #[arg(long, value_delimiter = ',', value_name = "N,...")]
+    transitions: Vec<usize>,
     /// Internal: fly one in-process measurement and print it as JSON (the parent
     /// benchmark reads this child's peak memory from wait4).
     #[arg(long, hide = true)]
@@ -66,9 +71,13 @@ pub fn bench(args: BenchArgs) -> Result<ExitCode> {
         json,
         out,
         shows,
+        transitions,
         child,
         hosts,
     } = args;
+    if !transitions.is_empty() {
+        return bench_transitions(&transitions, json);
+    }
     if !shows.is_empty() {
         return bench_shows(&shows, json);
     }
@@ -148,6 +157,38 @@ fn bench_shows(sizes: &[usize], json: Option<PathBuf>) -> Result<ExitCode> {
     }
     bar.finish_and_clear();
     print!("{}", swarmshow::showbench::table(&rows));
+    if let Some(p) = json {
+        write_json(&p, &serde_json::to_string_pretty(&rows)?)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `bench --transitions`: time the assignment and the transition planner, at √2·d_min
+/// (no help needed) and at d_min (help needed).
+fn bench_transitions(sizes: &[usize], json: Option<PathBuf>) -> Result<ExitCode> {
+    let max = swarmshow::show::storyboard::MAX_SHOW_DRONES;
+    if let Some(&n) = sizes.iter().find(|&&n| n < 2 || n > max) {
+        return Err(show_files::ShowError::Invalid {
+            field: "--transitions".into(),
+            message: format!("{n}; allowed 2 to {max} drones"),
+        }
+        .into());
+    }
+    let pool = swarmshow::run::worker_pool()?;
+    let bar = swarmshow::run::progress_bar(2 * sizes.len() as u64, "transitions");
+    let mut rows = Vec::new();
+    for &n in sizes {
+        for factor in [std::f64::consts::SQRT_2, 1.0] {
+            bar.set_message(format!("N={n}, spacing {factor:.3} × d_min"));
+            rows.push(
+                swarmshow::showbench::measure_transition(n, factor, Workers::Pool(&pool))
+                    .with_context(|| format!("transition bench, {n} drones"))?,
+            );
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+    print!("{}", swarmshow::showbench::transition_table(&rows));
     if let Some(p) = json {
         write_json(&p, &serde_json::to_string_pretty(&rows)?)?;
     }

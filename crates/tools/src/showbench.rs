@@ -186,3 +186,141 @@ pub fn table(rows: &[ShowBench]) -> String {
     }
     out
 }
+
+/// One measurement of the transition planner (`swarmshow bench --transitions N,…`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TransitionBench {
+    /// Drones.
+    pub drones: usize,
+    /// Spacing of both formations, m.
+    pub spacing_m: f64,
+    /// The optimal assignment, s.
+    pub assign_s: f64,
+    /// Planning the transition (conflict searches, staggering, detour), s.
+    pub plan_s: f64,
+    /// What the plan needed.
+    pub plan: &'static str,
+    /// The synchronised straight-line plan's duration, s.
+    pub straight_s: f64,
+    /// The plan's duration, s.
+    pub duration_s: f64,
+    /// Drones staggered.
+    pub staggered: usize,
+    /// Pairs closer than the minimum distance in the plan.
+    pub close_pairs: usize,
+    /// Closest approach in the plan, m.
+    pub min_distance_m: f64,
+}
+
+/// The formations of the transition benchmark for `n` drones `spacing` apart: a
+/// horizontal grid at 20 m (rows × cols of [`grid_dims`]) and a cubic lattice (side
+/// ⌈∛n⌉, the last layer part full) whose bottom is at 40 m, both centred on the z axis.
+/// Straight paths from a plane into a volume converge: at the minimum distance they
+/// conflict, at √2 times it (CAPT) they cannot.
+pub fn transition_formations(
+    n: usize,
+    spacing: f64,
+) -> (Vec<swarmshow_core::Vec3>, Vec<swarmshow_core::Vec3>) {
+    use swarmshow_core::Vec3;
+    let (rows, cols) = grid_dims(n);
+    let grid = (0..n)
+        .map(|i| {
+            let (r, c) = ((i / cols) as f64, (i % cols) as f64);
+            Vec3::new(
+                (c - 0.5 * (cols as f64 - 1.0)) * spacing,
+                (r - 0.5 * (rows as f64 - 1.0)) * spacing,
+                20.0,
+            )
+        })
+        .collect();
+    let side = (n as f64).cbrt().ceil() as usize;
+    let half = 0.5 * (side as f64 - 1.0);
+    let cube = (0..n)
+        .map(|i| {
+            let (x, y, z) = (i % side, i / side % side, i / (side * side));
+            Vec3::new(
+                (x as f64 - half) * spacing,
+                (y as f64 - half) * spacing,
+                40.0 + z as f64 * spacing,
+            )
+        })
+        .collect();
+    (grid, cube)
+}
+
+/// Assign and plan the benchmark transition of `n` drones at `spacing_factor` × the
+/// default minimum distance, timing each (wall clock).
+pub fn measure_transition(
+    n: usize,
+    spacing_factor: f64,
+    workers: Workers<'_>,
+) -> Result<TransitionBench, ShowError> {
+    use swarmshow_core::show::{assign, transition};
+    let limits = check::Limits {
+        max_altitude_m: 400.0,
+        ..check::Limits::default()
+    };
+    let spacing = spacing_factor * limits.min_distance_m;
+    let (from, points) = transition_formations(n, spacing);
+    let started = Instant::now();
+    let a = assign::optimal(&from, &points, workers).map_err(|e| ShowError::Invalid {
+        field: "--transitions".into(),
+        message: e.to_string(),
+    })?;
+    let assign_s = started.elapsed().as_secs_f64();
+    let to: Vec<_> = a.target_of.iter().map(|&j| points[j]).collect();
+    let started = Instant::now();
+    let plan = transition::plan(&from, &to, 0.0, &limits, transition::Options::new(&limits))
+        .map_err(|e| ShowError::Invalid {
+            field: "--transitions".into(),
+            message: e.to_string(),
+        })?;
+    let plan_s = started.elapsed().as_secs_f64();
+    Ok(TransitionBench {
+        drones: n,
+        spacing_m: spacing,
+        assign_s,
+        plan_s,
+        plan: plan.kind.as_str(),
+        straight_s: plan.straight_s,
+        duration_s: plan.duration_s,
+        staggered: plan.staggered,
+        close_pairs: plan.close_pair_count,
+        min_distance_m: plan.min_distance_m,
+    })
+}
+
+/// The table `swarmshow bench --transitions` prints.
+pub fn transition_table(rows: &[TransitionBench]) -> String {
+    let mut out = format!(
+        "{:>7} {:>9} {:>9} {:>8} {:>13} {:>11} {:>10} {:>9} {:>9} {:>6} {:>9}\n",
+        "drones",
+        "spacing",
+        "assign s",
+        "plan s",
+        "plan",
+        "straight s",
+        "duration s",
+        "extra s",
+        "staggered",
+        "close",
+        "closest"
+    );
+    for r in rows {
+        out += &format!(
+            "{:>7} {:>7.3} m {:>9.2} {:>8.2} {:>13} {:>11.2} {:>10.2} {:>9.2} {:>9} {:>6} {:>7.3} m\n",
+            r.drones,
+            r.spacing_m,
+            r.assign_s,
+            r.plan_s,
+            r.plan,
+            r.straight_s,
+            r.duration_s,
+            r.duration_s - r.straight_s,
+            r.staggered,
+            r.close_pairs,
+            r.min_distance_m
+        );
+    }
+    out
+}

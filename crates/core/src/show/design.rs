@@ -30,7 +30,7 @@ use crate::show::storyboard::{
     Storyboard, TravelStep,
 };
 use crate::show::track::{ColourTrack, Rgb, Segment, Track};
-use crate::show::transition::{self, TransitionError, min_move_duration, quantise_up};
+use crate::show::transition::{self, TransitionError};
 use crate::show::{Entry, EntryKind, Show, ShowDrone, shapes};
 use crate::workers::Workers;
 
@@ -100,6 +100,14 @@ pub struct EntryReport {
     pub hold_s: f64,
     /// Drones whose departure was staggered.
     pub staggered: usize,
+    /// What the transition needed (transitions and the landing).
+    pub plan: Option<transition::PlanKind>,
+    /// Layers of the takeoff and landing (1: the home grid keeps d_min).
+    pub layers: Option<usize>,
+    /// Time beyond the synchronised straight-line plan, s (transitions).
+    pub extra_s: Option<f64>,
+    /// Pairs the transition could not keep d_min apart (the check reports them).
+    pub close_pairs: usize,
     /// Σ d² of the matching, m² (transitions).
     pub assignment_cost_m2: Option<f64>,
     /// Proven lower bound of the optimal Σ d², m² (optimal transitions).
@@ -174,19 +182,21 @@ pub fn compile(
     let mut timeline = Vec::new();
     let mut entries = Vec::new();
 
-    // Takeoff: everybody straight up, synchronised.
-    let climb = Vec3::new(0.0, 0.0, board.takeoff.altitude_m);
-    let climb_s = quantise_up(min_move_duration(climb, lim).0);
-    let mut current: Vec<Vec3> = homes.iter().map(|h| h + climb).collect();
+    // Takeoff: everybody straight up, in layers d_min apart when the home grid is
+    // tighter than d_min (one layer, synchronised, otherwise).
+    let up = transition::layers::takeoff(&homes, board.takeoff.altitude_m, lim);
+    let mut current: Vec<Vec3> = up.targets.clone();
     for (i, tr) in tracks.iter_mut().enumerate() {
+        tr.hold_until(up.delays[i]);
         tr.push(Segment::Move {
-            t0: 0.0,
-            duration: climb_s,
+            t0: up.delays[i],
+            duration: up.move_s,
             from: homes[i],
             to: current[i],
         });
+        tr.hold_until(up.span_s);
     }
-    let mut t = climb_s;
+    let mut t = up.span_s;
     timeline.push(Entry {
         name: "takeoff".into(),
         kind: EntryKind::Takeoff,
@@ -198,13 +208,25 @@ pub fn compile(
         name: "takeoff".into(),
         kind: EntryKind::Takeoff,
         t_start_s: 0.0,
-        move_s: climb_s,
+        move_s: up.span_s,
         hold_s: 0.0,
-        staggered: 0,
+        staggered: up.delays.iter().filter(|&&d| d > 0.0).count(),
+        plan: None,
+        layers: Some(up.layers),
+        extra_s: None,
+        close_pairs: 0,
         assignment_cost_m2: None,
         assignment_lower_bound_m2: None,
         min_distance_m: None,
     });
+    let clear =
+        |from: &[Vec3], to: &[Vec3]| paths_near_obstacle(from, to, &board.obstacles, lim).is_none();
+    let options = |fixed_s: Option<f64>, kind: AssignmentKind| transition::Options {
+        fixed_s,
+        may_swap: kind == AssignmentKind::Optimal,
+        bounds: transition_bounds(board),
+        clear: &clear,
+    };
 
     for (k, step) in board.steps.iter().enumerate() {
         let at = format!("steps[{k}]");
@@ -228,7 +250,7 @@ pub fn compile(
                     Some(s) => Some(s - t),
                     None => f.transition.duration_s,
                 };
-                let a = matching(
+                let mut a = matching(
                     &at,
                     f.transition.assignment,
                     &current,
@@ -236,10 +258,20 @@ pub fn compile(
                     workers,
                 )?;
                 let targets: Vec<Vec3> = a.target_of.iter().map(|&j| points.positions[j]).collect();
-                let plan = transition::plan(&current, &targets, t, lim, fixed)
-                    .map_err(|error| transition_error(&at, &f.name, error))?;
-                check_paths_clear(&at, &f.name, &current, &targets, &board.obstacles, lim)?;
-                transition::append(&plan, &targets, &mut tracks);
+                let plan = transition::plan(
+                    &current,
+                    &targets,
+                    t,
+                    lim,
+                    options(fixed, f.transition.assignment),
+                )
+                .map_err(|error| transition_error(&at, &f.name, error))?;
+                a.target_of = plan.goal.iter().map(|&g| a.target_of[g]).collect();
+                for phase in &plan.phases {
+                    check_paths_clear(&at, &f.name, &phase.from, &phase.to, &board.obstacles, lim)?;
+                }
+                transition::append(&plan, &mut tracks);
+                let targets: Vec<Vec3> = a.target_of.iter().map(|&j| points.positions[j]).collect();
                 let fade = f.transition.fade_s.unwrap_or(plan.duration_s);
                 for (i, c) in colours.iter_mut().enumerate() {
                     let rgb = resolve_colour(&points.colour_of[a.target_of[i]], i, n);
@@ -265,7 +297,15 @@ pub fn compile(
                     move_s: plan.duration_s,
                     hold_s: hold,
                     staggered: plan.staggered,
-                    assignment_cost_m2: Some(a.cost_m2),
+                    plan: Some(plan.kind),
+                    layers: None,
+                    extra_s: Some(plan.extra_s()),
+                    close_pairs: plan.close_pair_count,
+                    assignment_cost_m2: Some(assignment_cost(
+                        &plan,
+                        &a.target_of,
+                        &points.positions,
+                    )),
                     assignment_lower_bound_m2: (f.transition.assignment == AssignmentKind::Optimal)
                         .then_some(a.lower_bound_m2),
                     min_distance_m: Some(plan.min_distance_m),
@@ -306,6 +346,10 @@ pub fn compile(
                     move_s: plan.duration(),
                     hold_s: hold,
                     staggered: 0,
+                    plan: None,
+                    layers: None,
+                    extra_s: None,
+                    close_pairs: 0,
                     assignment_cost_m2: None,
                     assignment_lower_bound_m2: None,
                     min_distance_m: None,
@@ -315,27 +359,37 @@ pub fn compile(
         }
     }
 
-    // Landing: back above the home grid, then straight down.
-    let above: Vec<Vec3> = homes.iter().map(|h| h + climb).collect();
-    let a = matching(
+    // Landing: back above the home grid (in the takeoff's layers), then straight down,
+    // the takeoff reversed.
+    let above = &up.targets;
+    let mut a = matching(
         "landing",
         board.landing.assignment,
         &current,
-        &above,
+        above,
         workers,
     )?;
     let targets: Vec<Vec3> = a.target_of.iter().map(|&j| above[j]).collect();
-    let plan = transition::plan(&current, &targets, t, lim, None)
-        .map_err(|error| transition_error("landing", "landing", error))?;
-    check_paths_clear(
-        "landing",
-        "landing",
+    let plan = transition::plan(
         &current,
         &targets,
-        &board.obstacles,
+        t,
         lim,
-    )?;
-    transition::append(&plan, &targets, &mut tracks);
+        options(None, board.landing.assignment),
+    )
+    .map_err(|error| transition_error("landing", "landing", error))?;
+    a.target_of = plan.goal.iter().map(|&g| a.target_of[g]).collect();
+    for phase in &plan.phases {
+        check_paths_clear(
+            "landing",
+            "landing",
+            &phase.from,
+            &phase.to,
+            &board.obstacles,
+            lim,
+        )?;
+    }
+    transition::append(&plan, &mut tracks);
     if let Some(c) = board.landing.colour {
         for ct in &mut colours {
             ct.fade(t, t + plan.duration_s, c);
@@ -344,14 +398,18 @@ pub fn compile(
     let landing_start = t;
     let down_t0 = t + plan.duration_s;
     for (i, tr) in tracks.iter_mut().enumerate() {
+        let home = a.target_of[i];
+        let depart = down_t0 + up.landing_delay(home);
+        tr.hold_until(depart);
         tr.push(Segment::Move {
-            t0: down_t0,
-            duration: climb_s,
-            from: targets[i],
-            to: targets[i] - climb,
+            t0: depart,
+            duration: up.move_s,
+            from: above[home],
+            to: homes[home],
         });
+        tr.hold_until(down_t0 + up.span_s);
     }
-    let end = down_t0 + climb_s;
+    let end = down_t0 + up.span_s;
     check_show_length("landing", end)?;
     timeline.push(Entry {
         name: "landing".into(),
@@ -367,7 +425,11 @@ pub fn compile(
         move_s: end - landing_start,
         hold_s: 0.0,
         staggered: plan.staggered,
-        assignment_cost_m2: Some(a.cost_m2),
+        plan: Some(plan.kind),
+        layers: Some(up.layers),
+        extra_s: Some(plan.extra_s()),
+        close_pairs: plan.close_pair_count,
+        assignment_cost_m2: Some(assignment_cost(&plan, &a.target_of, above)),
         assignment_lower_bound_m2: (board.landing.assignment == AssignmentKind::Optimal)
             .then_some(a.lower_bound_m2),
         min_distance_m: Some(plan.min_distance_m),
@@ -735,6 +797,31 @@ fn check_clear_of_obstacles(
     Ok(())
 }
 
+/// The first drone whose straight path `from[i]` → `to[i]` comes within the obstacle
+/// margin of an obstacle: (drone, obstacle, distance, where).
+fn paths_near_obstacle(
+    from: &[Vec3],
+    to: &[Vec3],
+    obstacles: &[crate::geometry::Cylinder],
+    lim: &crate::show::check::Limits,
+) -> Option<(usize, usize, f64, Vec3)> {
+    let margin = obstacle_margin(lim);
+    for (i, (a, b)) in from.iter().zip(to).enumerate() {
+        // Samples at most margin / 4 apart along the path.
+        let steps = ((b - a).norm() / (0.25 * margin)).ceil().max(1.0) as usize;
+        for (k, o) in obstacles.iter().enumerate() {
+            for s in 0..=steps {
+                let p = a + (b - a) * (s as f64 / steps as f64);
+                let d = o.signed_distance(p);
+                if d < margin {
+                    return Some((i, k, d, p));
+                }
+            }
+        }
+    }
+    None
+}
+
 /// Refuse a transition whose straight path brings a drone within the obstacle margin
 /// of an obstacle (transitions fly straight lines; travels plan around obstacles).
 fn check_paths_clear(
@@ -746,32 +833,46 @@ fn check_paths_clear(
     lim: &crate::show::check::Limits,
 ) -> Result<(), DesignError> {
     let margin = obstacle_margin(lim);
-    for (i, (a, b)) in from.iter().zip(to).enumerate() {
-        // Samples at most margin / 4 apart along the path.
-        let steps = ((b - a).norm() / (0.25 * margin)).ceil().max(1.0) as usize;
-        for (k, o) in obstacles.iter().enumerate() {
-            for s in 0..=steps {
-                let p = a + (b - a) * (s as f64 / steps as f64);
-                let d = o.signed_distance(p);
-                if d < margin {
-                    return Err(DesignError::Formation {
-                        field: at.to_string(),
-                        message: format!(
-                            "the straight path of {} into \"{name}\" passes {d:.2} m from \
-                             obstacles[{k}] at ({:.2}, {:.2}, {:.2}) (at least \
-                             min_distance_m / 2 = {margin} m); move the formations apart or \
-                             go around it with a travel",
-                            drone_name(i),
-                            p.x,
-                            p.y,
-                            p.z
-                        ),
-                    });
-                }
-            }
-        }
+    match paths_near_obstacle(from, to, obstacles, lim) {
+        None => Ok(()),
+        Some((i, k, d, p)) => Err(DesignError::Formation {
+            field: at.to_string(),
+            message: format!(
+                "the straight path of {} into \"{name}\" passes {d:.2} m from \
+                 obstacles[{k}] at ({:.2}, {:.2}, {:.2}) (at least \
+                 min_distance_m / 2 = {margin} m); move the formations apart or \
+                 go around it with a travel",
+                drone_name(i),
+                p.x,
+                p.y,
+                p.z
+            ),
+        }),
     }
-    Ok(())
+}
+
+/// Where a detour's expanded formations may go: the storyboard's airspace (when it has
+/// one) between the minimum navigation altitude and the maximum altitude.
+fn transition_bounds(board: &Storyboard) -> transition::Bounds {
+    let mut b = transition::Bounds::of_limits(&board.limits);
+    if let Some(air) = &board.airspace {
+        b.lo = b.lo.sup(&Vec3::from(air.min));
+        b.hi = b.hi.inf(&Vec3::from(air.max));
+    }
+    b
+}
+
+/// Σ d² of the matching a plan flies (its goals may have been swapped), m².
+fn assignment_cost(plan: &transition::TransitionPlan, target_of: &[usize], points: &[Vec3]) -> f64 {
+    let from = plan
+        .phases
+        .first()
+        .map(|p| p.from.as_slice())
+        .unwrap_or(&[]);
+    from.iter()
+        .zip(target_of)
+        .map(|(a, &j)| (points[j] - a).norm_squared())
+        .sum()
 }
 
 fn check_airspace(

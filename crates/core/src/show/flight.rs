@@ -41,7 +41,7 @@ pub struct ShowFlight {
 /// Magic of `show.bin`.
 const MAGIC: &[u8; 8] = b"SWSHSHOW";
 /// Format version of `show.bin`.
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
 /// Largest `show.bin` decoded, bytes.
 pub const MAX_BYTES: u64 = 4 << 30;
 

@@ -7,6 +7,7 @@ use swarmshow_core::show::check::{self, Limits, Report};
 use swarmshow_core::show::design::FormationFiles;
 use swarmshow_core::show::design::{self, Design, DesignError, EntryReport};
 use swarmshow_core::show::storyboard::{self, StepConfig, Storyboard, StoryboardError};
+use swarmshow_core::show::transition::PlanKind;
 use swarmshow_core::show::{EntryKind, Show};
 use swarmshow_core::workers::Workers;
 use swarmshow_formats::skybrush::parse_formation_csv;
@@ -391,13 +392,14 @@ pub fn design_summary(show: &Show, entries: &[EntryReport]) -> String {
     let mut out = format!(
         "show              {} ({} drones, {}, {})\n\
          duration          {:.2} s\n\
-         timeline          start      move      hold   staggered   Σd² / lower bound   closest\n",
+         timeline          start      move      hold   plan              extra   Σd² / lower bound   closest\n",
         show.name,
         show.drones.len(),
         plural(formations, "formation"),
         plural(travels, "travel"),
         show.duration_s
     );
+    let mut unsafe_pairs = 0;
     for e in entries {
         let ratio = match (e.assignment_cost_m2, e.assignment_lower_bound_m2) {
             (Some(c), Some(lb)) if lb > 0.0 => format!("{:>12.0} m² ×{:.4}", c, c / lb),
@@ -409,11 +411,36 @@ pub fn design_summary(show: &Show, entries: &[EntryReport]) -> String {
             .filter(|d| d.is_finite())
             .map_or("-".to_string(), |d| format!("{d:.2} m"));
         out += &format!(
-            "  {:<16}{:>7.2} s {:>7.2} s {:>7.2} s {:>9}   {ratio}   {closest}\n",
-            e.name, e.t_start_s, e.move_s, e.hold_s, e.staggered
+            "  {:<16}{:>7.2} s {:>7.2} s {:>7.2} s   {:<16}{:>7}   {ratio}   {closest}\n",
+            e.name,
+            e.t_start_s,
+            e.move_s,
+            e.hold_s,
+            entry_plan(e),
+            e.extra_s.map_or("-".to_string(), |x| format!("+{x:.2} s"))
+        );
+        unsafe_pairs += e.close_pairs;
+    }
+    if unsafe_pairs > 0 {
+        out += &format!(
+            "                  {unsafe_pairs} pairs no plan kept apart: written with the best plan; \
+             the check lists them\n"
         );
     }
     out
+}
+
+/// What a timeline entry needed, in words: `synchronised`, `staggered (k)`,
+/// `detoured`, `layered ×L` for a takeoff from a tight home grid.
+fn entry_plan(e: &EntryReport) -> String {
+    let layered = e.layers.filter(|&l| l > 1);
+    match (e.kind, e.plan, layered) {
+        (EntryKind::Takeoff, _, Some(l)) => format!("layered ×{l}"),
+        (EntryKind::Takeoff, _, None) => "synchronised".into(),
+        (_, Some(PlanKind::Staggered), _) => format!("staggered ({})", e.staggered),
+        (_, Some(k), _) => k.as_str().into(),
+        (_, None, _) => "-".into(),
+    }
 }
 
 /// The JSON written by `design --json`: the check report's keys plus the timeline.

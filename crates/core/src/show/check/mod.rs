@@ -86,6 +86,11 @@ pub struct Limits {
     pub max_speed_z_up_mps: Option<f64>,
     /// Maximum acceleration |a|, m/s² (4.0).
     pub max_accel_mps2: f64,
+    /// Share of the speed and acceleration limits the designer keeps in reserve (0.05):
+    /// `design` plans every move at (1 − margin) of them, so a drone tracking its design
+    /// under wind, whose speed overshoots by a few mm/s, stays within the limits the show
+    /// is checked against. Not used by the check.
+    pub design_margin: f64,
 }
 
 impl Default for Limits {
@@ -98,6 +103,7 @@ impl Default for Limits {
             max_speed_z_mps: 2.0,
             max_speed_z_up_mps: None,
             max_accel_mps2: 4.0,
+            design_margin: 0.05,
         }
     }
 }
@@ -114,6 +120,9 @@ pub const LIMIT_RANGES: [(&str, f64, f64, &str); 6] = [
     ("max_speed_z_up_mps", 0.1, 100.0, "m/s"),
     ("max_accel_mps2", 0.1, 100.0, "m/s²"),
 ];
+
+/// Largest `design_margin`: half of every limit.
+pub const MAX_DESIGN_MARGIN: f64 = 0.5;
 
 fn limit_range(field: &str) -> (f64, f64, &'static str) {
     LIMIT_RANGES
@@ -164,6 +173,14 @@ impl Limits {
             within("max_speed_z_up_mps", up)?;
         }
         within("max_accel_mps2", self.max_accel_mps2)?;
+        let m = self.design_margin;
+        if !(m.is_finite() && (0.0..=MAX_DESIGN_MARGIN).contains(&m)) {
+            return Err(LimitsError::OutOfRange {
+                field: "design_margin",
+                value: m,
+                allowed: format!("finite, from 0 to {MAX_DESIGN_MARGIN} (a share of each limit)"),
+            });
+        }
         let nav = self.min_nav_altitude_m;
         if !(nav.is_finite() && nav >= 0.0 && nav < self.max_altitude_m) {
             return Err(LimitsError::OutOfRange {
@@ -176,6 +193,21 @@ impl Limits {
             });
         }
         Ok(())
+    }
+
+    /// The limits a design plans its moves to: every speed and the acceleration
+    /// `design_margin` below these (the minimum distance and altitudes unchanged), with
+    /// no margin of their own.
+    pub fn for_design(&self) -> Limits {
+        let k = 1.0 - self.design_margin;
+        Limits {
+            max_speed_xy_mps: k * self.max_speed_xy_mps,
+            max_speed_z_mps: k * self.max_speed_z_mps,
+            max_speed_z_up_mps: self.max_speed_z_up_mps.map(|v| k * v),
+            max_accel_mps2: k * self.max_accel_mps2,
+            design_margin: 0.0,
+            ..self.clone()
+        }
     }
 
     /// The vertical speed limit going up, m/s: `max_speed_z_up_mps`, else
