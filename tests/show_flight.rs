@@ -47,6 +47,22 @@ fn calm_show_stays_within_the_drift_bound_and_passes_the_check() {
     assert!(drift.over_limit.is_empty());
 }
 
+/// The example show (100 drones) flown under the wind scenario (steady wind, gusts, the
+/// paper's attitude disturbance) with feedforward and the translational observer, the
+/// README's flown example: designed 5 % inside its limits, it passes the check it was
+/// designed against with no violation (designed at the limits, it broke the vertical
+/// speed limit 25 times by up to 0.007 m/s).
+#[test]
+fn the_example_show_flown_under_wind_passes_the_check() {
+    let tmp = TempDir::new("show-example-wind");
+    let s = scenario("example_wind.toml");
+    assert_eq!(s.n(), 100);
+    sequential(&s, None, &tmp.0);
+    let (report, _) = check_run(&tmp.0, |l| l, 4.0, Workers::Here, &mut |_, _| {}).expect("check");
+    assert!(report.frames > 900, "{report}");
+    assert!(report.passed(), "{report}");
+}
+
 #[test]
 fn translational_observer_cuts_the_hold_drift_under_steady_wind() {
     let tmp = TempDir::new("show-wind");

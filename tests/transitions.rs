@@ -12,7 +12,7 @@ mod common;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
 
-use common::{TempDir, swarmshow_exe};
+use common::{TempDir, repo, swarmshow_exe};
 use swarmshow::Vec3;
 use swarmshow::show::check::{Limits, check};
 use swarmshow::show::track::{ColourTrack, Track};
@@ -259,16 +259,15 @@ fn any_two_valid_formations_are_joined_without_a_close_pair() {
     assert!(helped.get() > 0, "no case needed staggering or a detour");
 }
 
-/// The storyboard of the issue, in its spirit: 500 drones on a home grid 3 m apart (the
-/// minimum distance) into a sphere, into a text 3.5 m a pixel with a sphere beside it,
-/// into a cube 4 m apart — every spacing below √2·d_min. It designs (exit 0), every
-/// transition without a close pair, and the check at 10 fps passes.
+/// `config/shows/dense.toml`, the storyboard a new designer writes: 500 drones on a home
+/// grid 3 m apart (the minimum distance) into a sphere, into a text 3.5 m a pixel with a
+/// sphere beside it, into a cube 4 m apart — every spacing below √2·d_min. It designs
+/// (exit 0), every transition without a close pair, and the check at 10 fps passes.
 #[test]
 fn the_designers_storyboard_designs_without_a_close_pair() {
     let dir = TempDir::new("designer");
     std::fs::create_dir_all(&dir.0).unwrap();
-    let board = dir.0.join("designer.toml");
-    std::fs::write(&board, DESIGNER).unwrap();
+    let board = repo().join("config/shows/dense.toml");
     let out = dir.0.join("show.zip");
     let json = dir.0.join("report.json");
     let run = std::process::Command::new(swarmshow_exe())
@@ -300,52 +299,6 @@ fn the_designers_storyboard_designs_without_a_close_pair() {
     );
     assert!(report["min_distance_m"].as_f64().unwrap() >= 3.0 * (1.0 - 1e-9));
 }
-
-const DESIGNER: &str = r#"
-name = "designer"
-
-[home]
-rows = 20
-cols = 25
-spacing_m = 3.0
-
-[takeoff]
-altitude_m = 6.0
-
-[[steps]]
-kind = "formation"
-name = "sphere"
-hold_s = 5.0
-[[steps.parts]]
-shape = "sphere"
-radius_m = 22.0
-count = 500
-center = [0.0, 0.0, 40.0]
-
-[[steps]]
-kind = "formation"
-name = "text and sphere"
-hold_s = 5.0
-[[steps.parts]]
-shape = "text"
-text = "SHOW"
-pixel_m = 3.5
-center = [-20.0, 0.0, 35.0]
-[[steps.parts]]
-shape = "sphere"
-radius_m = 21.0
-center = [50.0, 0.0, 35.0]
-
-[[steps]]
-kind = "formation"
-name = "cube"
-hold_s = 5.0
-[[steps.parts]]
-shape = "cube"
-counts = [10, 10, 5]
-spacing_m = 4.0
-center = [0.0, 0.0, 30.0]
-"#;
 
 /// A home grid tighter than the minimum distance (1.5 m, as real fleets stand) takes
 /// off in layers and lands in them: the show passes the check with no close pair above

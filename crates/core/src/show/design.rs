@@ -2,18 +2,21 @@
 //! travels → landing (docs/shows.md).
 //!
 //! 1. The home grid gives the drones, in drone order (row by row), named `Drone 1` …
-//!    `Drone N`. Takeoff is a synchronised vertical climb to `takeoff.altitude_m`.
+//!    `Drone N`. Takeoff is a vertical climb to `takeoff.altitude_m`, synchronised, or
+//!    in layers d_min apart when the grid is tighter than d_min
+//!    ([`transition::layers`]).
 //! 2. A formation's parts give exactly N points, placed and coloured. Two points closer
 //!    than the show's minimum distance (both above the minimum navigation altitude)
 //!    are refused. The drones are matched to the points (optimal: minimum Σ d²; or
-//!    manual), then [`transition::plan`] gives the shortest synchronised duration
-//!    within the limits, staggered where straight paths come too close; the colours
-//!    fade from the start of the transition. Then the formation is held.
+//!    manual), then [`transition::plan`] gives the shortest plan within the limits
+//!    (less the design margin) that keeps the minimum distance — synchronised,
+//!    staggered or detoured — or its best plan, whose close pairs the check reports;
+//!    the colours fade from the start of the transition. Then the formation is held.
 //! 3. A travel plans the virtual leader's path from the formation's centroid to its
 //!    destination with the scenario planner (Q-learning or A* on the grid, B-spline,
 //!    timing) and moves every drone rigidly along it.
-//! 4. Landing: a transition to the home grid at takeoff altitude (optimal or each
-//!    drone to its own home), then a synchronised vertical descent.
+//! 4. Landing: a transition to the home grid at takeoff altitude, in the takeoff's
+//!    layers (optimal or each drone to its own home), then the takeoff reversed.
 //!
 //! [`compile`] is pure: the CSV files the parts name are read first (by the runtime's
 //! `show::files::load_formation_files`) into [`FormationFiles`].

@@ -28,6 +28,32 @@ impl Phase {
         len * peak
     }
 
+    /// An upper bound of ṡ(τ)/T over [ta, tb] for a drone leaving at `delay`, 1/s.
+    fn rate_bound(&self, delay: f64, ta: f64, tb: f64) -> f64 {
+        let ua = ((ta - self.t0 - delay) / self.move_s).clamp(0.0, 1.0);
+        let ub = ((tb - self.t0 - delay) / self.move_s).clamp(0.0, 1.0);
+        let peak = if ua <= 0.5 && ub >= 0.5 {
+            QUINTIC_PEAK_VEL
+        } else {
+            quintic(ua).1.max(quintic(ub).1)
+        };
+        peak / self.move_s
+    }
+
+    /// An upper bound of how fast drones i and j close in over [ta, tb], m/s: the sum of
+    /// their speeds, or, when they leave together (one profile s for both, so
+    /// p_i − p_j = a_i − a_j + (d_i − d_j) s), |d_i − d_j| ṡ/T — small for drones that
+    /// move side by side.
+    fn closing_bound(&self, i: usize, j: usize, ta: f64, tb: f64) -> f64 {
+        let (di, dj) = (self.delays[i], self.delays[j]);
+        if di == dj {
+            let rel = (self.to[i] - self.from[i]) - (self.to[j] - self.from[j]);
+            rel.norm() * self.rate_bound(di, ta, tb)
+        } else {
+            self.speed_bound(i, di, ta, tb) + self.speed_bound(j, dj, ta, tb)
+        }
+    }
+
     /// Fastest drone of the phase at the profile's peak, m/s.
     pub(super) fn peak_speed(&self) -> f64 {
         (0..self.from.len())
@@ -192,15 +218,14 @@ pub(super) struct Scan {
 pub(super) struct Scratch {
     grid: crate::spatial::SpatialGrid,
     points: Vec<Vec3>,
-    speed: Vec<f64>,
     pairs: Vec<(u32, u32, f64)>,
 }
 
 /// Every pair of `phase` (with its delays) that comes closer than its [`Keep::limit`]
 /// between the phase's start and `t0 + span`, by its refined closest approach. Drones
 /// are sampled every [`Phase::sample_step`]; a pair is refined when its sampled distance
-/// is below d_min plus what the two can close in within one sample step at their speeds
-/// there, so no conflict falls between samples.
+/// is below d_min plus what the two can close in within one sample step
+/// ([`Phase::closing_bound`]), so no conflict falls between samples.
 pub(super) fn scan(phase: &Phase, span: f64, keep: Keep, scratch: &mut Scratch) -> Scan {
     let n = phase.from.len();
     let d_min = keep.d_min;
@@ -210,15 +235,12 @@ pub(super) fn scan(phase: &Phase, span: f64, keep: Keep, scratch: &mut Scratch) 
     let mut work = 0u64;
     let mut closest = f64::INFINITY;
     scratch.points.resize(n, Vec3::zeros());
-    scratch.speed.resize(n, 0.0);
     let samples = (span / h).ceil() as usize;
     for k in 0..=samples {
         work += 1;
         let t = phase.t0 + (k as f64 * h).min(span);
         for i in 0..n {
-            let d = phase.delays[i];
-            scratch.points[i] = phase.at(i, d, t);
-            scratch.speed[i] = phase.speed_bound(i, d, t - h, t + h);
+            scratch.points[i] = phase.at(i, phase.delays[i], t);
         }
         let pts: &[Vec3] = &scratch.points;
         scratch
@@ -227,7 +249,7 @@ pub(super) fn scan(phase: &Phase, span: f64, keep: Keep, scratch: &mut Scratch) 
         scratch.grid.pairs(&mut scratch.pairs);
         for &(i, j, d) in scratch.pairs.iter() {
             let (i, j) = (i as usize, j as usize);
-            if d >= d_min + (scratch.speed[i] + scratch.speed[j]) * h {
+            if d >= d_min + phase.closing_bound(i, j, t - h, t + h) * h {
                 closest = closest.min(d);
                 continue;
             }

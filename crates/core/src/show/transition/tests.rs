@@ -323,3 +323,61 @@ proptest::proptest! {
         }
     }
 }
+
+/// The segment distance the staggering's prefilter uses is the minimum over both
+/// segments, checked against dense sampling for random segments (parallel, crossing,
+/// degenerate to points).
+#[test]
+fn segment_distance_is_the_minimum_over_both_segments() {
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 20.0 - 10.0
+    };
+    for case in 0..300 {
+        let mut v = || Vec3::new(next(), next(), next());
+        let (p0, mut p1, q0, mut q1) = (v(), v(), v(), v());
+        match case % 5 {
+            0 => p1 = p0,
+            1 => q1 = q0 + (p1 - p0) * 0.7,
+            2 => q1 = q0,
+            _ => {}
+        }
+        let d = motion::segment_distance(p0, p1, q0, q1);
+        let mut brute = f64::INFINITY;
+        for a in 0..=200 {
+            for b in 0..=200 {
+                let (s, t) = (a as f64 / 200.0, b as f64 / 200.0);
+                brute = brute.min(((p0 + (p1 - p0) * s) - (q0 + (q1 - q0) * t)).norm());
+            }
+        }
+        assert!(d <= brute + 1e-9, "case {case}: {d} > {brute}");
+        let step = ((p1 - p0).norm() + (q1 - q0).norm()) / 200.0;
+        assert!(d >= brute - step, "case {case}: {d} < {brute} - {step}");
+    }
+}
+
+/// Swapping the goals of a pair lowers Σd² exactly when the test says so, and the test
+/// does not change when either formation is scaled or moved.
+#[test]
+fn the_swap_test_is_the_change_in_the_sum_of_squares() {
+    let a = [Vec3::new(0.0, 0.0, 10.0), Vec3::new(4.0, 1.0, 12.0)];
+    let b = [Vec3::new(9.0, 2.0, 15.0), Vec3::new(3.0, -1.0, 11.0)];
+    let cost = |b0: Vec3, b1: Vec3| (a[0] - b0).norm_squared() + (a[1] - b1).norm_squared();
+    let lowers = cost(b[1], b[0]) < cost(b[0], b[1]);
+    assert!(lowers, "the example is one a swap improves");
+    assert_eq!(expand::swap_lowers_cost(&a, &b, 0, 1), lowers);
+    let scaled_a: Vec<Vec3> = a
+        .iter()
+        .map(|p| p * 1.4 + Vec3::new(5.0, 0.0, 1.0))
+        .collect();
+    let scaled_b: Vec<Vec3> = b
+        .iter()
+        .map(|p| p * 1.2 - Vec3::new(0.0, 3.0, 0.0))
+        .collect();
+    assert!(expand::swap_lowers_cost(&scaled_a, &scaled_b, 0, 1));
+    let swapped = [b[1], b[0]];
+    assert!(!expand::swap_lowers_cost(&a, &swapped, 0, 1));
+}
