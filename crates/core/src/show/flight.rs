@@ -143,7 +143,7 @@ impl Takeover {
         for _ in 0..8 {
             let to = show.tracks[slot].eval(t0 + duration).p;
             let (need, _) =
-                crate::show::transition::min_move_duration(to - from, &show.limits.for_design());
+                crate::show::transition::min_move_duration(to - from, &show.limits);
             let need = crate::show::transition::quantise_up(need).max(duration);
             if need <= duration {
                 break;
