@@ -142,8 +142,7 @@ impl Takeover {
         let mut duration = crate::show::transition::TIME_QUANTUM_S;
         for _ in 0..8 {
             let to = show.tracks[slot].eval(t0 + duration).p;
-            let (need, _) =
-                crate::show::transition::min_move_duration(to - from, &show.limits);
+            let (need, _) = crate::show::transition::min_move_duration(to - from, &show.limits);
             let need = crate::show::transition::quantise_up(need).max(duration);
             if need <= duration {
                 break;
