@@ -37,6 +37,7 @@ pub mod geometry;
 pub mod hash;
 pub mod metrics;
 pub mod msg;
+pub mod navigation;
 pub mod node;
 pub mod planning;
 pub mod rng;
