@@ -18,6 +18,9 @@
 //! - [`msg`]: the fixed-size messages of one tick;
 //! - [`formation`], [`faults`], [`spatial`], [`rng`]: the graph and generated
 //!   formations, the fault schedule, the uniform grid, keyed randomness;
+//! - [`sensors`]: GNSS (RTK fixed / float / fix, Gauss–Markov errors, correction
+//!   outages, latency) and IMU (noise density, bias random walk) measurement models,
+//!   not yet wired into the plant;
 //! - [`show`]: light shows: storyboards compiled into per-drone trajectories and
 //!   colours, assignment, transitions, the safety check;
 //! - [`metrics`], [`hash`], [`events`]: what a flight measures online, its state hash,
@@ -40,6 +43,7 @@ pub mod msg;
 pub mod node;
 pub mod planning;
 pub mod rng;
+pub mod sensors;
 pub mod show;
 pub mod spatial;
 pub mod validation;

@@ -24,6 +24,19 @@ pub enum Purpose {
     Exploration = 5,
     /// Generated formations and scenario randomisation.
     Scenario = 6,
+    /// The field-common GNSS error ([`crate::sensors::gnss::GnssCommon`]): nine normals
+    /// per epoch (three axes for each of the three modes); `drone` is 0.
+    GnssCommon = 7,
+    /// A receiver's own Gauss–Markov GNSS error ([`crate::sensors::gnss::GnssReceiver`]):
+    /// nine normals per drone per epoch (three axes for each mode).
+    GnssDrone = 8,
+    /// A receiver's white position and velocity noise: six normals per drone per epoch.
+    GnssNoise = 9,
+    /// IMU white noise and bias innovations ([`crate::sensors::imu::Imu`]): twelve
+    /// normals per drone per sample.
+    Imu = 10,
+    /// The IMU's turn-on biases: six normals per drone, drawn once at tick 0.
+    ImuTurnOn = 11,
 }
 
 /// Words reserved for one tick in a stream: enough for 16 normals (Box–Muller uses two
