@@ -29,7 +29,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Result, SensorConfigError, gauss_markov_gains, gauss_markov_step, within};
+use super::{Result, gauss_markov_gains, gauss_markov_step, within};
 use crate::Vec3;
 use crate::rng::{KeyedRng, Purpose};
 
@@ -591,23 +591,5 @@ impl GnssReceiver {
     /// The epoch the next call to [`GnssReceiver::step`] expects.
     pub fn next_epoch(&self) -> u64 {
         self.next_epoch
-    }
-}
-
-impl From<SensorConfigError> for crate::validation::Invalid {
-    fn from(e: SensorConfigError) -> Self {
-        match e {
-            SensorConfigError::OutOfRange {
-                field,
-                value,
-                allowed,
-            } => Self::new(
-                field,
-                format!(
-                    "{} is outside the allowed range: {allowed}",
-                    crate::validation::number(value)
-                ),
-            ),
-        }
     }
 }

@@ -23,7 +23,8 @@ pub mod imu;
 mod tests;
 
 pub use gnss::{
-    GnssCommon, GnssConfig, GnssFix, GnssMode, GnssModeErrors, GnssReceiver, RtkOutageConfig,
+    GnssCommon, GnssConfig, GnssFix, GnssMode, GnssModeErrors, GnssReceiver, RtkOutage,
+    RtkOutageConfig,
 };
 pub use imu::{Imu, ImuConfig, ImuSample, ImuTruth, InertialNoise};
 
@@ -40,6 +41,25 @@ pub enum SensorConfigError {
         /// The allowed range, in words.
         allowed: String,
     },
+}
+
+/// The same failure as the crate's field-and-range [`crate::validation::Invalid`].
+impl From<SensorConfigError> for crate::validation::Invalid {
+    fn from(e: SensorConfigError) -> Self {
+        match e {
+            SensorConfigError::OutOfRange {
+                field,
+                value,
+                allowed,
+            } => Self::new(
+                field,
+                format!(
+                    "{} is outside the allowed range: {allowed}",
+                    crate::validation::number(value)
+                ),
+            ),
+        }
+    }
 }
 
 /// Result of validating a sensor configuration.

@@ -4,7 +4,6 @@
 //! state machine switches modes at the configured times; the same (seed, drone, epoch)
 //! gives the same bits whatever order drones are stepped in; validation names the field.
 
-use super::gnss::{RtkOutage, RtkOutageConfig};
 use super::imu::{attitude_from_euler, body_rates};
 use super::*;
 use crate::Vec3;
@@ -120,7 +119,7 @@ fn white_position_and_velocity_noise_of_each_mode() {
     let config = GnssConfig::default();
     for (mode, corrections) in [(GnssMode::RtkFixed, true), (GnssMode::Fix, false)] {
         let mut common = GnssCommon::new(&config, 3);
-        let mut rx = GnssReceiver::new(&config, 3, 9, mode);
+        let mut rx = GnssReceiver::new(&config, 3, 9 + mode as u32, mode);
         let mut pos = vec![Vec::new(); 3];
         let mut vel = vec![Vec::new(); 3];
         for k in 0..EPOCHS {
@@ -181,6 +180,76 @@ fn default_errors_follow_the_data_sheet_conversions() {
     // The CEP constant is the median radius of a circular Gaussian: P(r ≤ CEP) = 1/2.
     let cep = gnss::CEP_PER_SIGMA;
     assert!((1.0 - (-cep * cep / 2.0).exp() - 0.5).abs() < 1e-15);
+}
+
+#[test]
+fn default_correlation_times_hold_across_drones_and_seeds() {
+    // With the default (long) τ one run is too short to measure them, so the ensemble
+    // is used: x at epoch 0 and at epoch L over many keys, ρ(L) = e^{−L Δt / τ}.
+    let config = GnssConfig::default();
+    let dt = config.period_s();
+    let lag = 300u64;
+    let keys = 1500u32;
+    let mut drone = vec![[Vec::new(), Vec::new()]; 3];
+    let mut field = vec![[Vec::new(), Vec::new()]; 3];
+    for key in 0..keys {
+        let mut common = GnssCommon::new(&config, 1000 + u64::from(key));
+        let mut rx = GnssReceiver::new(&config, 7, key, GnssMode::RtkFixed);
+        for k in 0..=lag {
+            if k > 0 {
+                common.step();
+            }
+            rx.step(&common, true, Vec3::zeros(), Vec3::zeros());
+            if k == 0 || k == lag {
+                let at = usize::from(k == lag);
+                for mode in GnssMode::ALL {
+                    let (c, d) = (common.error_m(mode), rx.drone_error_m(mode));
+                    // Normalised by each axis' σ so x, y and z pool.
+                    let e = config.errors(mode);
+                    for axis in 0..3 {
+                        field[mode.index()][at].push(c[axis] / e.sigma_common()[axis]);
+                        drone[mode.index()][at].push(d[axis] / e.sigma_drone()[axis]);
+                    }
+                }
+            }
+        }
+    }
+    for mode in GnssMode::ALL {
+        let e = config.errors(mode);
+        for (part, pairs, tau) in [
+            ("common", &field[mode.index()], e.tau_common_s),
+            ("drone", &drone[mode.index()], e.tau_drone_s),
+        ] {
+            let n = pairs[0].len() as f64;
+            let var0 = pairs[0].iter().map(|x| x * x).sum::<f64>() / n;
+            let var1 = pairs[1].iter().map(|x| x * x).sum::<f64>() / n;
+            let cov = pairs[0]
+                .iter()
+                .zip(&pairs[1])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / n;
+            let rho = cov / (var0 * var1).sqrt();
+            close(
+                &format!("{} {part} σ/σ_cfg at epoch 0", mode.name()),
+                var0.sqrt(),
+                1.0,
+                0.10,
+            );
+            close(
+                &format!("{} {part} σ/σ_cfg at epoch {lag}", mode.name()),
+                var1.sqrt(),
+                1.0,
+                0.10,
+            );
+            close(
+                &format!("{} {part} τ (ensemble)", mode.name()),
+                -(lag as f64) * dt / rho.ln(),
+                tau,
+                0.10,
+            );
+        }
+    }
 }
 
 /// The mode at every epoch of a correction timeline; `lost(k)` says corrections are
