@@ -269,7 +269,8 @@ pub const MAX_TAU_S: f64 = 86_400.0;
 pub const MAX_OUTAGE_S: f64 = 3600.0;
 
 /// GNSS receiver configuration: rate, latency, the three modes' errors, the outage
-/// timeline. Missing fields take the defaults; unknown fields are refused.
+/// timeline. Missing fields and tables take the defaults; a mode's table, when given,
+/// gives all its fields (the modes' defaults differ); unknown fields are refused.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GnssConfig {
@@ -344,6 +345,7 @@ impl GnssConfig {
 
 /// One GNSS solution: what the receiver says about the truth at `t_valid_s`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[repr(C)]
 pub struct GnssFix {
     /// Time of validity t_k of the solution, s of simulation time. It is delivered
     /// [`GnssConfig::latency_s`] later ([`GnssConfig::delivery_time_s`]).
