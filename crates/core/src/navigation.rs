@@ -73,6 +73,26 @@ pub struct ErrorModel {
 }
 
 impl ErrorModel {
+    /// What the receiver model of [`crate::sensors::gnss`] does in one mode.
+    pub fn from_gnss(e: &crate::sensors::gnss::GnssModeErrors) -> Self {
+        let axis = |common: f64, drone: f64, white: f64| AxisErrorModel {
+            common: GaussMarkov {
+                sigma_m: common,
+                tau_s: e.tau_common_s,
+            },
+            drone: GaussMarkov {
+                sigma_m: drone,
+                tau_s: e.tau_drone_s,
+            },
+            white_m: white,
+        };
+        Self {
+            horizontal: axis(e.sigma_common_h_m, e.sigma_drone_h_m, e.sigma_white_h_m),
+            vertical: axis(e.sigma_common_v_m, e.sigma_drone_v_m, e.sigma_white_v_m),
+            velocity_mps: e.sigma_velocity_mps,
+        }
+    }
+
     fn axis(&self, k: usize) -> &AxisErrorModel {
         if k == 2 {
             &self.vertical
@@ -179,6 +199,19 @@ pub struct NavFilter {
     axes: [AxisFilter; 3],
     accel: AccelModel,
     errors: ErrorModel,
+}
+
+impl AccelModel {
+    /// What the accelerometer model of [`crate::sensors::imu`] does (its bias taken as
+    /// a random walk: with a correlation time, the model's bias varies less, so the
+    /// filter is a little cautious).
+    pub fn from_imu(a: &crate::sensors::imu::InertialNoise) -> Self {
+        Self {
+            noise_density: a.noise_density,
+            bias_random_walk: a.random_walk,
+            initial_bias_sigma: a.turn_on_bias_sigma,
+        }
+    }
 }
 
 impl NavFilter {

@@ -201,6 +201,37 @@ impl SpatialGrid {
         }
     }
 
+    /// The side of the grid's cells, metres (at least the radius).
+    pub fn cell_side(&self) -> f64 {
+        self.cell
+    }
+
+    /// Number of points in the most crowded cell (0 for an empty grid).
+    pub fn max_cell_len(&self) -> usize {
+        self.cells
+            .iter()
+            .map(|c| (c.end - c.start) as usize)
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// The input indices of the points in the most crowded cell (the first in key order
+    /// when several tie), in the grid's order; empty for an empty grid.
+    pub fn most_crowded_cell(&self) -> Vec<u32> {
+        let mut best: Option<&Cell> = None;
+        for c in &self.cells {
+            if best.is_none_or(|b| c.end - c.start > b.end - b.start) {
+                best = Some(c);
+            }
+        }
+        best.map_or_else(Vec::new, |c| {
+            self.order[c.start as usize..c.end as usize]
+                .iter()
+                .map(|&(_, i)| i)
+                .collect()
+        })
+    }
+
     /// The query radius of the last rebuild, metres.
     pub fn radius(&self) -> f64 {
         self.radius

@@ -198,3 +198,112 @@ fn a_mode_change_restarts_the_gnss_error_states() {
     let moved = (f.position() - before).norm();
     assert!(moved < 0.05, "{moved}");
 }
+
+/// The filter on the sensor models themselves (`crate::sensors`: the default receiver
+/// with its field-common and per-drone errors and 0.12 s latency, the iris IMU at
+/// 500 Hz with a tilting body), through a correction outage: RTK fixed, corrections
+/// lost at 200 s (float at 215 s, plain fix at 260 s), back at 400 s (fixed again at
+/// 410 s). The filter follows the receiver's mode; its NEES stays within the χ²(6)
+/// bounds for at least 95 % of the fixes after the first 20 s, and it beats the raw
+/// fixes in every mode.
+#[test]
+fn the_filter_flies_on_the_sensor_models_through_an_outage() {
+    use crate::sensors::gnss::{GnssCommon, GnssConfig, GnssMode, GnssReceiver};
+    use crate::sensors::imu::{Imu, ImuConfig, ImuTruth, attitude_from_euler};
+    let (seed, drone) = (11u64, 3u32);
+    let gnss = GnssConfig::default();
+    let imu_cfg = ImuConfig::default();
+    let dt = 0.002;
+    let w = Vec3::new(0.21, 0.13, 0.08);
+    let amp = Vec3::new(20.0, 15.0, 8.0);
+    let truth = |t: f64| {
+        let p = Vec3::from_fn(|k, _| amp[k] * (w[k] * t).sin() + if k == 2 { 30.0 } else { 0.0 });
+        let v = Vec3::from_fn(|k, _| amp[k] * w[k] * (w[k] * t).cos());
+        let a = Vec3::from_fn(|k, _| -amp[k] * w[k] * w[k] * (w[k] * t).sin());
+        let tilt = Vec3::new(0.05 * (0.3 * t).sin(), 0.04 * (0.2 * t).cos(), 0.0);
+        (p, v, a, tilt)
+    };
+    let mut common = GnssCommon::new(&gnss, seed);
+    let mut receiver = GnssReceiver::new(&gnss, seed, drone, GnssMode::RtkFixed);
+    let mut imu = Imu::new(&imu_cfg, seed, drone);
+    let (p0, v0, _, _) = truth(0.0);
+    let mut mode = GnssMode::RtkFixed;
+    let mut f = NavFilter::new(
+        p0,
+        v0,
+        0.3,
+        0.1,
+        AccelModel::from_imu(&imu_cfg.accelerometer),
+        ErrorModel::from_gnss(gnss.errors(mode)),
+    );
+    let every = (gnss.period_s() / dt).round() as u64;
+    let mut pending = std::collections::VecDeque::new();
+    let (mut inside, mut count) = (0usize, 0usize);
+    // Per mode: Σ squared error of the estimate, of the raw fix, fixes.
+    let mut err = [[0.0f64; 2]; 3];
+    let mut fixes = [0usize; 3];
+    let ticks = (600.0 / dt) as u64;
+    for tick in 0..ticks {
+        let t = tick as f64 * dt;
+        if tick % every == 0 {
+            if tick > 0 {
+                common.step();
+            }
+            let corrections = !(200.0..400.0).contains(&t);
+            let (p, v, _, _) = truth(t);
+            let fix = receiver.step(&common, corrections, p, v);
+            pending.push_back(fix);
+        }
+        // Deliver what is due (latency after its time of validity).
+        while let Some(fix) = pending.front().copied() {
+            if gnss.delivery_time_s(&fix) > t + 1e-9 {
+                break;
+            }
+            pending.pop_front();
+            if fix.mode != mode {
+                mode = fix.mode;
+                f.set_mode(ErrorModel::from_gnss(gnss.errors(mode)));
+            }
+            f.update_position(fix.position, t - fix.t_valid_s);
+            let (p, v, _, _) = truth(t);
+            if t > 20.0 {
+                let x = f.nees(p, v);
+                inside += usize::from((CHI2_6_LOW..=CHI2_6_HIGH).contains(&x));
+                count += 1;
+                let m = mode.index();
+                err[m][0] += (f.position() - p).norm_squared();
+                err[m][1] += (fix.position - p).norm_squared();
+                fixes[m] += 1;
+            }
+        }
+        let (_, _, a, tilt) = truth(t + 0.5 * dt);
+        let attitude = attitude_from_euler(tilt);
+        let sample = imu.step(
+            tick,
+            dt,
+            &ImuTruth {
+                accel_world_mps2: a,
+                attitude,
+                omega_body_radps: Vec3::zeros(),
+            },
+        );
+        let accel_world =
+            attitude * sample.specific_force_mps2 + Vec3::new(0.0, 0.0, -imu_cfg.gravity_mps2);
+        f.predict(accel_world, dt);
+    }
+    let share = inside as f64 / count as f64;
+    eprintln!("NEES inside the 99 % bounds for {share:.4} of {count} fixes");
+    assert!(share >= 0.95, "{share}");
+    for m in 0..3 {
+        assert!(fixes[m] > 100, "mode {m}: {} fixes", fixes[m]);
+        let (est, raw) = (
+            (err[m][0] / fixes[m] as f64).sqrt(),
+            (err[m][1] / fixes[m] as f64).sqrt(),
+        );
+        eprintln!(
+            "mode {m}: estimate RMS {est:.4} m, raw fixes {raw:.4} m over {} fixes",
+            fixes[m]
+        );
+        assert!(est < raw, "mode {m}: estimate {est} m, raw {raw} m");
+    }
+}

@@ -187,7 +187,9 @@ pub fn compile(
 
     // Takeoff: everybody straight up, in layers d_min apart when the home grid is
     // tighter than d_min (one layer, synchronised, otherwise).
+    check_layers_fit(board, None)?;
     let up = transition::layers::takeoff(&homes, board.takeoff.altitude_m, lim);
+    check_layers_fit(board, Some(&up))?;
     let mut current: Vec<Vec3> = up.targets.clone();
     for (i, tr) in tracks.iter_mut().enumerate() {
         tr.hold_until(up.delays[i]);
@@ -854,6 +856,66 @@ fn check_paths_clear(
     }
 }
 
+/// Refuse a home grid whose layered takeoff would climb above the ceiling (the
+/// limits' maximum altitude, or the airspace's top) or take longer than a transition
+/// move may: before the layers are computed, with the fewest layers the grid's
+/// spacing implies (the home points in a square of side d_min/√2 are all closer than
+/// d_min: (⌊d_min/(√2·s)⌋ + 1)² of them, within the grid's rows and columns), and
+/// after, with the layers found.
+fn check_layers_fit(
+    board: &Storyboard,
+    layers: Option<&transition::layers::Layers>,
+) -> Result<(), DesignError> {
+    let lim = &board.limits;
+    let h = &board.home;
+    let d = lim.min_distance_m;
+    let ceiling = board
+        .airspace
+        .map_or(lim.max_altitude_m, |a| a.max[2].min(lim.max_altitude_m));
+    let (count, top) = match layers {
+        None => {
+            let k =
+                (d * (1.0 - 1e-9) / (std::f64::consts::SQRT_2 * h.spacing_m)).floor() as usize + 1;
+            let count = k.min(h.rows.max(1)) * k.min(h.cols.max(1));
+            let top = h.altitude_m + board.takeoff.altitude_m + (count as f64 - 1.0) * d;
+            (count, top)
+        }
+        Some(l) => (
+            l.layers,
+            l.targets
+                .iter()
+                .map(|p| p.z)
+                .fold(f64::NEG_INFINITY, f64::max),
+        ),
+    };
+    if top > ceiling {
+        return Err(DesignError::Formation {
+            field: "home.spacing_m".into(),
+            message: format!(
+                "{} m apart, the home grid is closer than limits.min_distance_m {d} m, so it \
+                 takes off in {}{count} layers {d} m apart, up to z = {top:.1} m, above the \
+                 ceiling at {ceiling} m; spread the home grid or lower takeoff.altitude_m",
+                h.spacing_m,
+                if layers.is_none() { "at least " } else { "" },
+            ),
+        });
+    }
+    if let Some(l) = layers
+        && l.move_s > transition::MAX_MOVE_S
+    {
+        return Err(DesignError::Formation {
+            field: "takeoff.altitude_m".into(),
+            message: format!(
+                "the climb to the top layer takes {:.0} s within the limits; a move may take \
+                 at most {} s: raise the vertical speed limits or lower the takeoff",
+                l.move_s,
+                transition::MAX_MOVE_S
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Where a detour's expanded formations may go: the storyboard's airspace (when it has
 /// one) between the minimum navigation altitude and the maximum altitude.
 fn transition_bounds(board: &Storyboard) -> transition::Bounds {
@@ -1016,5 +1078,49 @@ mod bound_tests {
             }
             other => panic!("{:?}", other.map(|d| d.show.duration_s)),
         }
+    }
+
+    /// A home grid so tight that its layers would climb past the ceiling is refused,
+    /// naming `home.spacing_m`, the layers and the ceiling: before any layer is
+    /// computed when the spacing alone implies it, else once they are; a grid whose
+    /// layers fit designs and passes.
+    #[test]
+    fn a_home_grid_whose_layers_pass_the_ceiling_is_refused() {
+        let text = |spacing: f64, takeoff: f64| {
+            format!(
+                "name = \"t\"\n[home]\nrows = 8\ncols = 8\nspacing_m = {spacing}\n\
+                 [takeoff]\naltitude_m = {takeoff}\n\
+                 [[steps]]\nkind = \"formation\"\nname = \"a\"\nhold_s = 1.0\n\
+                 [[steps.parts]]\nshape = \"grid\"\nrows = 8\ncols = 8\nspacing_m = 3.0\n\
+                 plane = \"xy\"\ncenter = [0.0, 0.0, 60.0]\n"
+            )
+        };
+        // 0.25 m: the spacing alone implies all 64 drones in their own layers.
+        let tightest = Storyboard::from_toml(&text(0.25, 40.0), "t.toml").expect("valid");
+        match compiled(&tightest) {
+            Err(DesignError::Formation { field, message }) => {
+                assert_eq!(field, "home.spacing_m");
+                assert!(message.contains("at least 64 layers"), "{message}");
+                assert!(message.contains("ceiling at 150 m"), "{message}");
+            }
+            other => panic!("{:?}", other.map(|d| d.show.duration_s)),
+        }
+        // 0.5 m: at least 25 by the bound, 40 when coloured, up to 157 m.
+        let tight = Storyboard::from_toml(&text(0.5, 40.0), "t.toml").expect("valid");
+        match compiled(&tight) {
+            Err(DesignError::Formation { field, message }) => {
+                assert_eq!(field, "home.spacing_m");
+                assert!(message.contains("in 40 layers"), "{message}");
+                assert!(message.contains("z = 157.0 m"), "{message}");
+            }
+            other => panic!("{:?}", other.map(|d| d.show.duration_s)),
+        }
+        let fits = Storyboard::from_toml(&text(1.5, 10.0), "t.toml").expect("valid");
+        let d = compiled(&fits).expect("designs");
+        assert_eq!(d.entries[0].layers, Some(4));
+        let report =
+            crate::show::check::check(&d.show, &d.show.limits, 20.0, Workers::Here, &mut |_, _| {})
+                .expect("check");
+        assert!(report.passed(), "{report}");
     }
 }

@@ -51,8 +51,14 @@ pub fn takeoff(homes: &[Vec3], altitude_m: f64, limits: &Limits) -> Layers {
     let layers = layer.iter().copied().max().map_or(1, |m| m + 1);
     let height = |l: usize| altitude_m + l as f64 * d_min;
     let design = limits.for_design();
+    // One T for the climb and, reversed, the descent: the slower of the two limits.
     let top = Vec3::new(0.0, 0.0, height(layers - 1));
-    let move_s = quantise_up(min_move_duration(top, &design).0).max(TIME_QUANTUM_S);
+    let move_s = quantise_up(
+        min_move_duration(top, &design)
+            .0
+            .max(min_move_duration(-top, &design).0),
+    )
+    .max(TIME_QUANTUM_S);
     let targets: Vec<Vec3> = homes
         .iter()
         .zip(&layer)
@@ -111,7 +117,7 @@ fn assign_layers(homes: &[Vec3], d_min: f64) -> Vec<usize> {
     layer
 }
 
-/// The smallest departure delay (a multiple of the quantum, at least the upper layer's)
+/// The smallest departure delay (the upper layer's plus a multiple of the quantum)
 /// at which a drone climbing from ground `lower.0` by `lower.1` stays d_min below one
 /// climbing from `upper.0` by `upper.1` that left at `upper.2`, whenever the lower one
 /// is at or above the floor. Leaving when the upper one arrives always works.
@@ -159,11 +165,25 @@ fn layer_delay(upper: (f64, f64, f64), lower: (f64, f64), move_s: f64, limits: &
         }
         best >= need
     };
+    // Leaving later only lowers the lower drone at every instant, so the delays that
+    // work are those past one threshold: binary search over the quarter seconds, the
+    // last (leaving when the upper one arrives) always working.
     let steps = (move_s / TIME_QUANTUM_S).ceil() as usize;
-    (0..=steps)
-        .map(|k| upper.2 + k as f64 * TIME_QUANTUM_S)
-        .find(|&d| ok(d))
-        .unwrap_or(upper.2 + move_s)
+    let at = |k: usize| upper.2 + k as f64 * TIME_QUANTUM_S;
+    let (mut lo, mut hi) = (0usize, steps);
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if ok(at(mid)) {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    if lo == steps && !ok(at(steps)) {
+        upper.2 + move_s
+    } else {
+        at(lo)
+    }
 }
 
 #[cfg(test)]
@@ -233,5 +253,23 @@ mod tests {
                 "spacing {spacing}: {closest}"
             );
         }
+    }
+
+    /// With a climb limit above the descent limit, one T serves both: the landing (the
+    /// takeoff reversed) descends within the descent limit less the margin.
+    #[test]
+    fn the_reversed_landing_keeps_the_descent_limit() {
+        let lim = Limits {
+            max_speed_z_mps: 2.0,
+            max_speed_z_up_mps: Some(4.0),
+            ..Limits::default()
+        };
+        let l = takeoff(&grid(1.5, 4), 10.0, &lim);
+        let top = l.targets.iter().map(|p| p.z).fold(0.0, f64::max);
+        let descent = crate::show::track::QUINTIC_PEAK_VEL * top / l.move_s;
+        assert!(
+            descent <= lim.for_design().max_speed_z_mps + 1e-12,
+            "{descent} m/s"
+        );
     }
 }

@@ -25,8 +25,9 @@
 //!    move first, shortest first, reverse), and the shortest plan is kept.
 //! 3. **Detoured**: A → λ_A·A → λ_B·B → B, each formation scaled about its centre just
 //!    enough to be spaced √2·d_min (`expand.rs`). Guaranteed to keep d_min when both
-//!    formations keep it and the scaled ones fit within the bounds; where they do
-//!    not, the middle phase's remaining pairs are staggered.
+//!    formations keep it, the scaled ones fit within the bounds and the assignment is
+//!    the optimal one (swaps allowed); where that fails, the middle phase's remaining
+//!    pairs are staggered.
 //!
 //! Of the plans that keep d_min the shortest wins (ties in the order above). When none
 //! does, the plan whose closest pair is farthest apart is returned with its close
@@ -245,7 +246,8 @@ pub struct TransitionPlan {
     pub kind: PlanKind,
     /// Drones whose departure was delayed (in any phase).
     pub staggered: usize,
-    /// Duration of the synchronised straight-line plan within the same limits, s.
+    /// Duration of the synchronised straight-line plan within the same limits, s (the
+    /// fixed duration when the storyboard fixes one).
     pub straight_s: f64,
     /// Closest approach of two drones above the minimum navigation altitude during the
     /// transition, m (+∞ when no pair is within the search radius).

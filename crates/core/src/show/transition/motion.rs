@@ -236,6 +236,13 @@ pub(super) fn scan(phase: &Phase, span: f64, keep: Keep, scratch: &mut Scratch) 
     let mut closest = f64::INFINITY;
     scratch.points.resize(n, Vec3::zeros());
     let samples = (span / h).ceil() as usize;
+    // More points than this in one grid cell cannot all be d_min apart: split the cell
+    // into m³ cubes of diagonal below d_min, m = ⌈√3·c/d_min⌉ + 1; two of more than m³
+    // points share one.
+    let crowd = {
+        let m = (3f64.sqrt() * radius / d_min).ceil() as usize + 1;
+        m * m * m
+    };
     for k in 0..=samples {
         work += 1;
         let t = phase.t0 + (k as f64 * h).min(span);
@@ -243,9 +250,44 @@ pub(super) fn scan(phase: &Phase, span: f64, keep: Keep, scratch: &mut Scratch) 
             scratch.points[i] = phase.at(i, phase.delays[i], t);
         }
         let pts: &[Vec3] = &scratch.points;
-        scratch
-            .grid
-            .rebuild(pts, radius, |i| pts[i].z >= keep.floor);
+        // Drones just below the floor too: one can rise through it between samples
+        // while close to another (pair_min applies the floor itself).
+        let floor = keep.floor - phase.peak_speed() * h;
+        scratch.grid.rebuild(pts, radius, |i| pts[i].z >= floor);
+        // A cell holding more drones than can stand d_min apart in it certainly has a
+        // close pair: report the closest of its first `crowd` drones and do not list
+        // this sample's pairs (a manual assignment through one point would otherwise
+        // list O(N²) of them).
+        let above: Vec<u32> = if scratch.grid.max_cell_len() > crowd {
+            let cell = scratch.grid.most_crowded_cell();
+            cell.into_iter()
+                .filter(|&i| pts[i as usize].z >= keep.floor)
+                .take(crowd + 1)
+                .collect()
+        } else {
+            Vec::new()
+        };
+        if above.len() > crowd {
+            let mut worst: Option<(usize, usize, f64)> = None;
+            for (a, &i) in above.iter().enumerate() {
+                for &j in &above[a + 1..] {
+                    let (i, j) = ((i as usize).min(j as usize), (i as usize).max(j as usize));
+                    let d = (pts[i] - pts[j]).norm();
+                    if worst.is_none_or(|w| d < w.2) {
+                        worst = Some((i, j, d));
+                    }
+                }
+            }
+            work += (crowd * crowd) as u64;
+            if let Some((i, j, d)) = worst {
+                closest = closest.min(d);
+                let e = refined.entry((i, j)).or_insert((t, d));
+                if d < e.1 {
+                    *e = (t, d);
+                }
+            }
+            continue;
+        }
         scratch.grid.pairs(&mut scratch.pairs);
         for &(i, j, d) in scratch.pairs.iter() {
             let (i, j) = (i as usize, j as usize);

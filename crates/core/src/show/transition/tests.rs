@@ -381,3 +381,30 @@ fn the_swap_test_is_the_change_in_the_sum_of_squares() {
     let swapped = [b[1], b[0]];
     assert!(!expand::swap_lowers_cost(&a, &swapped, 0, 1));
 }
+
+/// Four hundred drones sent by hand through one point (a grid mirrored about its
+/// centre): at the crossing every drone is within a metre of the others. The scan
+/// reports the crowd's closest pair instead of listing its ~80,000 pairs, and the
+/// planner returns its best plan, with close pairs, within bounded work.
+#[test]
+fn a_crowd_through_one_point_is_reported_not_enumerated() {
+    let lim = limits();
+    let from: Vec<Vec3> = (0..400)
+        .map(|i| {
+            Vec3::new(
+                ((i % 20) as f64 - 9.5) * 3.0,
+                ((i / 20) as f64 - 9.5) * 3.0,
+                30.0,
+            )
+        })
+        .collect();
+    let to: Vec<Vec3> = from.iter().map(|p| Vec3::new(-p.x, -p.y, p.z)).collect();
+    let o = Options {
+        may_swap: false,
+        ..opts()
+    };
+    let p = plan(&from, &to, 0.0, &lim, o).unwrap();
+    assert!(p.close_pair_count > 0);
+    assert!(p.close_pairs[0].distance_m < 1.0, "{:?}", p.close_pairs[0]);
+    assert!(p.iterations < 200_000_000, "{}", p.iterations);
+}
