@@ -259,6 +259,30 @@ fn any_two_valid_formations_are_joined_without_a_close_pair() {
     assert!(helped.get() > 0, "no case needed staggering or a detour");
 }
 
+/// `swarmshow design BOARD --fps FPS --json` into `dir`: it must exit 0; its stdout and
+/// the JSON report.
+fn design(board: &std::path::Path, fps: u32, dir: &TempDir) -> (String, serde_json::Value) {
+    let json = dir.0.join("report.json");
+    let run = std::process::Command::new(swarmshow_exe())
+        .arg("design")
+        .arg(board)
+        .args(["--fps", &fps.to_string(), "-o"])
+        .arg(dir.0.join("show.zip"))
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    (stdout, report)
+}
+
 /// `config/shows/dense.toml`, the storyboard a new designer writes: 500 drones on a home
 /// grid 3 m apart (the minimum distance) into a sphere, into a text 3.5 m a pixel with a
 /// sphere beside it, into a cube 4 m apart — every spacing below √2·d_min. It designs
@@ -267,26 +291,8 @@ fn any_two_valid_formations_are_joined_without_a_close_pair() {
 fn the_designers_storyboard_designs_without_a_close_pair() {
     let dir = TempDir::new("designer");
     std::fs::create_dir_all(&dir.0).unwrap();
-    let board = repo().join("config/shows/dense.toml");
-    let out = dir.0.join("show.zip");
-    let json = dir.0.join("report.json");
-    let run = std::process::Command::new(swarmshow_exe())
-        .args(["design", board.to_str().unwrap(), "--fps", "10", "-o"])
-        .arg(&out)
-        .arg("--json")
-        .arg(&json)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{stdout}{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let (stdout, report) = design(&repo().join("config/shows/dense.toml"), 10, &dir);
     assert!(stdout.contains("PASSED"), "{stdout}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(report["close_pairs"], 0, "{report}");
     let timeline = report["timeline"].as_array().unwrap();
     let kinds: Vec<&str> = timeline.iter().filter_map(|e| e["plan"].as_str()).collect();
@@ -309,24 +315,8 @@ fn a_tight_home_grid_takes_off_and_lands_in_layers() {
     std::fs::create_dir_all(&dir.0).unwrap();
     let board = dir.0.join("tight.toml");
     std::fs::write(&board, TIGHT_HOME).unwrap();
-    let json = dir.0.join("report.json");
-    let run = std::process::Command::new(swarmshow_exe())
-        .args(["design", board.to_str().unwrap(), "--fps", "20", "-o"])
-        .arg(dir.0.join("show.zip"))
-        .arg("--json")
-        .arg(&json)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{stdout}{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let (stdout, report) = design(&board, 20, &dir);
     assert!(stdout.contains("layered ×4"), "{stdout}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(report["close_pairs"], 0, "{report}");
     let timeline = report["timeline"].as_array().unwrap();
     assert_eq!(timeline[0]["layers"], 4, "{:?}", timeline[0]);

@@ -139,30 +139,7 @@ fn layer_delay(upper: (f64, f64, f64), lower: (f64, f64), move_s: f64, limits: &
         // Coarse samples over the time both move, then the golden-section minimum
         // around the lowest.
         let (ta, tb) = (delay, upper.2.max(delay) + move_s);
-        const COARSE: usize = 256;
-        let h = (tb - ta) / COARSE as f64;
-        let (mut best_t, mut best) = (ta, gap(ta));
-        for k in 1..=COARSE {
-            let t = ta + h * k as f64;
-            let g = gap(t);
-            if g < best {
-                (best_t, best) = (t, g);
-            }
-        }
-        if best.is_finite() {
-            let (mut lo, mut hi) = ((best_t - h).max(ta), (best_t + h).min(tb));
-            const PHI: f64 = 0.618_033_988_749_895;
-            for _ in 0..48 {
-                let m1 = hi - PHI * (hi - lo);
-                let m2 = lo + PHI * (hi - lo);
-                if gap(m1) < gap(m2) {
-                    hi = m2;
-                } else {
-                    lo = m1;
-                }
-            }
-            best = best.min(gap(0.5 * (lo + hi)));
-        }
+        let (_, best) = super::motion::sampled_min(gap, ta, tb, 256, 48);
         best >= need
     };
     // Leaving later only lowers the lower drone at every instant, so the delays that

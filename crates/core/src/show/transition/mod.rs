@@ -719,6 +719,13 @@ pub fn plan(
             s.clone()
         };
         let stagger_room = (MAX_DELAY_MOVES * shortest_s).min(room);
+        let staggered = |p: Phase, st: Scan| Candidate {
+            kind: PlanKind::Staggered,
+            phases: vec![p],
+            goal: goal.clone(),
+            conflicts: st.conflicts,
+            closest: st.closest,
+        };
         if base_scan.conflicts.is_empty() {
             candidates.push(Candidate {
                 kind: PlanKind::Synchronised,
@@ -730,13 +737,7 @@ pub fn plan(
         } else if let Some((p, st)) =
             planner.stagger(&base, &base_scan.conflicts, stagger_room.min(beat), false)
         {
-            candidates.push(Candidate {
-                kind: PlanKind::Staggered,
-                phases: vec![p],
-                goal: goal.clone(),
-                conflicts: st.conflicts,
-                closest: st.closest,
-            });
+            candidates.push(staggered(p, st));
         }
         candidates.extend(detour);
         if !candidates.iter().any(Candidate::clean)
@@ -744,13 +745,7 @@ pub fn plan(
             && let Some((p, st)) = planner.stagger(&base, &base_scan.conflicts, stagger_room, true)
         {
             // Best effort: no plan keeps d_min; the staggering as it came out.
-            candidates.push(Candidate {
-                kind: PlanKind::Staggered,
-                phases: vec![p],
-                goal: goal.clone(),
-                conflicts: st.conflicts,
-                closest: st.closest,
-            });
+            candidates.push(staggered(p, st));
         }
     }
     let fixed_ok = |c: &Candidate| opts.fixed_s.is_none_or(|f| c.duration(t0) <= f + 1e-9);

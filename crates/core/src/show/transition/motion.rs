@@ -72,52 +72,73 @@ impl Phase {
         }
     }
 
-    /// Closest approach of drones i and j (with their delays) over [ta, tb] above the
-    /// altitude floor: coarse samples, then a golden-section refinement.
-    pub(super) fn pair_min(
+    /// Distance of drones i and j (with their delays) at `t`, +∞ unless both are at or
+    /// above the floor.
+    fn distance_above(
         &self,
         (i, di): (usize, f64),
         (j, dj): (usize, f64),
+        t: f64,
+        floor: f64,
+    ) -> f64 {
+        let (a, b) = (self.at(i, di, t), self.at(j, dj, t));
+        if a.z >= floor && b.z >= floor {
+            (a - b).norm()
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Closest approach of drones i and j (with their delays) over [ta, tb] above the
+    /// altitude floor: 8 coarse samples, then a golden-section refinement.
+    pub(super) fn pair_min(
+        &self,
+        i: (usize, f64),
+        j: (usize, f64),
         ta: f64,
         tb: f64,
         floor: f64,
     ) -> (f64, f64) {
-        let dist = |t: f64| {
-            let (a, b) = (self.at(i, di, t), self.at(j, dj, t));
-            if a.z >= floor && b.z >= floor {
-                (a - b).norm()
-            } else {
-                f64::INFINITY
-            }
-        };
-        const COARSE: usize = 8;
-        let h = (tb - ta) / COARSE as f64;
-        let (mut best_t, mut best) = (ta, dist(ta));
-        for k in 1..=COARSE {
-            let t = ta + h * k as f64;
-            let d = dist(t);
-            if d < best {
-                (best_t, best) = (t, d);
-            }
-        }
-        if !best.is_finite() || h <= 0.0 {
-            return (best_t, best);
-        }
-        let (mut lo, mut hi) = ((best_t - h).max(ta), (best_t + h).min(tb));
-        const PHI: f64 = 0.618_033_988_749_895;
-        for _ in 0..32 {
-            let m1 = hi - PHI * (hi - lo);
-            let m2 = lo + PHI * (hi - lo);
-            if dist(m1) < dist(m2) {
-                hi = m2;
-            } else {
-                lo = m1;
-            }
-        }
-        let t = 0.5 * (lo + hi);
-        let d = dist(t);
-        if d < best { (t, d) } else { (best_t, best) }
+        sampled_min(|t| self.distance_above(i, j, t, floor), ta, tb, 8, 32)
     }
+}
+
+/// The minimum of `f` over [ta, tb]: the lowest of `coarse` + 1 even samples, refined by
+/// `rounds` of golden-section search within a sample step of it (a local minimum near
+/// the lowest sample: the callers bound what can hide between samples). (t, f(t)).
+pub(super) fn sampled_min(
+    f: impl Fn(f64) -> f64,
+    ta: f64,
+    tb: f64,
+    coarse: usize,
+    rounds: usize,
+) -> (f64, f64) {
+    let h = (tb - ta) / coarse as f64;
+    let (mut best_t, mut best) = (ta, f(ta));
+    for k in 1..=coarse {
+        let t = ta + h * k as f64;
+        let d = f(t);
+        if d < best {
+            (best_t, best) = (t, d);
+        }
+    }
+    if !best.is_finite() || h <= 0.0 {
+        return (best_t, best);
+    }
+    let (mut lo, mut hi) = ((best_t - h).max(ta), (best_t + h).min(tb));
+    const PHI: f64 = 0.618_033_988_749_895;
+    for _ in 0..rounds {
+        let m1 = hi - PHI * (hi - lo);
+        let m2 = lo + PHI * (hi - lo);
+        if f(m1) < f(m2) {
+            hi = m2;
+        } else {
+            lo = m1;
+        }
+    }
+    let t = 0.5 * (lo + hi);
+    let d = f(t);
+    if d < best { (t, d) } else { (best_t, best) }
 }
 
 impl Phase {
@@ -138,14 +159,7 @@ impl Phase {
         d_min: f64,
         evaluations: &mut u64,
     ) -> Option<f64> {
-        let dist = |t: f64| {
-            let (a, b) = (self.at(i, di, t), self.at(j, dj, t));
-            if a.z >= floor && b.z >= floor {
-                (a - b).norm()
-            } else {
-                f64::INFINITY
-            }
-        };
+        let dist = |t: f64| self.distance_above((i, di), (j, dj), t, floor);
         let v = QUINTIC_PEAK_VEL
             * ((self.to[i] - self.from[i]).norm() + (self.to[j] - self.from[j]).norm())
             / self.move_s;
