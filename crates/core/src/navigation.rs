@@ -28,6 +28,8 @@
 //! is); they are carried so that the covariance is honest: the filter knows that its
 //! position is no better than the receiver's slowly varying error.
 
+pub mod attitude;
+
 use nalgebra::{SMatrix, SVector};
 
 use crate::Vec3;
