@@ -14,30 +14,27 @@ impl Phase {
         self.from[i] + (self.to[i] - self.from[i]) * s
     }
 
-    /// An upper bound of drone i's speed over [ta, tb]: |d_i| ṡ(τ)/T, whose maximum on
-    /// an interval is at an end or at the profile's peak τ = ½.
-    fn speed_bound(&self, i: usize, delay: f64, ta: f64, tb: f64) -> f64 {
-        let len = (self.to[i] - self.from[i]).norm() / self.move_s;
+    /// The largest ṡ(τ) over [ta, tb] for a drone leaving at `delay`: at an end of the
+    /// interval or at the profile's peak τ = ½.
+    fn profile_peak(&self, delay: f64, ta: f64, tb: f64) -> f64 {
         let ua = ((ta - self.t0 - delay) / self.move_s).clamp(0.0, 1.0);
         let ub = ((tb - self.t0 - delay) / self.move_s).clamp(0.0, 1.0);
-        let peak = if ua <= 0.5 && ub >= 0.5 {
+        if ua <= 0.5 && ub >= 0.5 {
             QUINTIC_PEAK_VEL
         } else {
             quintic(ua).1.max(quintic(ub).1)
-        };
-        len * peak
+        }
+    }
+
+    /// An upper bound of drone i's speed over [ta, tb]: |d_i| ṡ(τ)/T.
+    fn speed_bound(&self, i: usize, delay: f64, ta: f64, tb: f64) -> f64 {
+        let len = (self.to[i] - self.from[i]).norm() / self.move_s;
+        len * self.profile_peak(delay, ta, tb)
     }
 
     /// An upper bound of ṡ(τ)/T over [ta, tb] for a drone leaving at `delay`, 1/s.
     fn rate_bound(&self, delay: f64, ta: f64, tb: f64) -> f64 {
-        let ua = ((ta - self.t0 - delay) / self.move_s).clamp(0.0, 1.0);
-        let ub = ((tb - self.t0 - delay) / self.move_s).clamp(0.0, 1.0);
-        let peak = if ua <= 0.5 && ub >= 0.5 {
-            QUINTIC_PEAK_VEL
-        } else {
-            quintic(ua).1.max(quintic(ub).1)
-        };
-        peak / self.move_s
+        self.profile_peak(delay, ta, tb) / self.move_s
     }
 
     /// An upper bound of how fast drones i and j close in over [ta, tb], m/s: the sum of
