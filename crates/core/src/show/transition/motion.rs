@@ -241,7 +241,8 @@ pub(super) fn scan(phase: &Phase, span: f64, keep: Keep, scratch: &mut Scratch) 
     let n = phase.from.len();
     let d_min = keep.d_min;
     let h = phase.sample_step(d_min);
-    let radius = d_min + phase.peak_speed() * h;
+    let v_peak = phase.peak_speed();
+    let radius = d_min + v_peak * h;
     let mut refined: BTreeMap<(usize, usize), (f64, f64)> = BTreeMap::new();
     let mut work = 0u64;
     let mut closest = f64::INFINITY;
@@ -263,7 +264,7 @@ pub(super) fn scan(phase: &Phase, span: f64, keep: Keep, scratch: &mut Scratch) 
         let pts: &[Vec3] = &scratch.points;
         // Drones just below the floor too: one can rise through it between samples
         // while close to another (pair_min applies the floor itself).
-        let floor = keep.floor - phase.peak_speed() * h;
+        let floor = keep.floor - v_peak * h;
         scratch.grid.rebuild(pts, radius, |i| pts[i].z >= floor);
         // A cell holding more drones than can stand d_min apart in it certainly has a
         // close pair: report the closest of its first `crowd` drones and do not list
