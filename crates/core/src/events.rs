@@ -22,6 +22,8 @@ pub enum EventKind {
     GraphChange,
     /// A show's spare (`drone`) took the slot of a lost drone (`other`).
     SpareTakeover,
+    /// A drone's failsafe fired (the detail names the kind, the reason and the action).
+    Failsafe,
 }
 
 /// One event of a run.

@@ -107,6 +107,17 @@ pub enum Fault {
         /// Window [start, end).
         ticks: [u64; 2],
     },
+    /// RTK corrections (RTCM) do not reach a drone during a window: its receiver
+    /// degrades fixed → float → fix on the outage timeline and re-fixes after the
+    /// window (docs/sensors.md §1.3). Without `drone`, the base station is down: every
+    /// drone loses them. Needs `navigation.mode` other than `truth`.
+    RtkLoss {
+        /// The drone; absent for the base station (every drone).
+        #[serde(default)]
+        drone: Option<usize>,
+        /// Window [start, end) of ticks.
+        ticks: [u64; 2],
+    },
 }
 
 /// What a drone's own schedule says about its process at a tick.
@@ -137,6 +148,7 @@ impl Fault {
             Fault::Freeze { .. } => "freeze",
             Fault::SensorNoise { .. } => "sensor_noise",
             Fault::WindGust { .. } => "wind_gust",
+            Fault::RtkLoss { .. } => "rtk_loss",
         }
     }
 
@@ -145,7 +157,8 @@ impl Fault {
         match self {
             Fault::LinkDrop { ticks, .. }
             | Fault::Delay { ticks, .. }
-            | Fault::WindGust { ticks, .. } => ticks[0],
+            | Fault::WindGust { ticks, .. }
+            | Fault::RtkLoss { ticks, .. } => ticks[0],
             Fault::PacketLoss { ticks, .. } | Fault::SensorNoise { ticks, .. } => {
                 ticks.map_or(0, |w| w[0])
             }
@@ -159,7 +172,9 @@ impl Fault {
             Fault::LinkDrop { to, .. } | Fault::Delay { to, .. } => Some(*to),
             Fault::PacketLoss { to, .. } => *to,
             Fault::Crash { drone, .. } | Fault::Freeze { drone, .. } => Some(*drone),
-            Fault::SensorNoise { drone, .. } | Fault::WindGust { drone, .. } => *drone,
+            Fault::SensorNoise { drone, .. }
+            | Fault::WindGust { drone, .. }
+            | Fault::RtkLoss { drone, .. } => *drone,
         }
     }
 
@@ -201,6 +216,16 @@ impl Fault {
                 "wind gust {accel:?} m/s² for ticks {}..{}",
                 ticks[0], ticks[1]
             ),
+            Fault::RtkLoss { drone, ticks } => match drone {
+                Some(d) => format!(
+                    "RTK corrections lost by drone {d} for ticks {}..{}",
+                    ticks[0], ticks[1]
+                ),
+                None => format!(
+                    "base station down (RTK corrections lost by every drone) for ticks {}..{}",
+                    ticks[0], ticks[1]
+                ),
+            },
         }
     }
 
@@ -418,6 +443,12 @@ pub fn validate(faults: &[Fault], graph: &Graph, ticks: Option<u64>, base_delay:
                 }
                 window(w)?;
             }
+            Fault::RtkLoss { drone: d, ticks: w } => {
+                if let Some(d) = d {
+                    drone("drone", *d)?;
+                }
+                window(w)?;
+            }
         }
     }
     Ok(())
@@ -533,6 +564,22 @@ impl FaultSchedule {
             }
             _ => None,
         })
+    }
+
+    /// Whether RTK corrections fail to reach drone `i` at `tick` (its own `rtk_loss`
+    /// or the base station's).
+    pub fn rtk_lost(&self, i: usize, tick: u64) -> bool {
+        self.faults.iter().any(|f| {
+            matches!(f, Fault::RtkLoss { drone, ticks }
+                if drone.is_none_or(|d| d == i) && in_window(ticks, tick))
+        })
+    }
+
+    /// Whether any `rtk_loss` is scheduled.
+    pub fn has_rtk_loss(&self) -> bool {
+        self.faults
+            .iter()
+            .any(|f| matches!(f, Fault::RtkLoss { .. }))
     }
 
     /// Extra wind acceleration on drone `i` at `tick`, m/s².

@@ -75,6 +75,110 @@ pub struct SensorFrame {
     pub drones: [PerceivedDrone; MAX_PERCEIVED_DRONES],
     /// Obstacles within R_d, nearest first.
     pub obstacles: [PerceivedObstacle; MAX_PERCEIVED_OBSTACLES],
+    /// What the drone's navigation sensors measured this tick; all zero unless
+    /// [`SensorFrame::FLAG_NAVIGATION`] is set.
+    pub nav: NavSample,
+}
+
+/// One tick of a drone's navigation sensors (docs/sensors.md): the IMU sample of the
+/// period that just ended and, when one was delivered at this tick, a GNSS solution.
+/// Sent only with `navigation.mode` other than `truth`; the frame's `state` is then
+/// zero, so a drone can fly only on what it measures.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[repr(C)]
+pub struct NavSample {
+    /// Accelerometer: measured specific force f̃, m/s², body frame ((0, 0, +g) at rest).
+    pub specific_force: [f64; 3],
+    /// Gyroscope: measured angular velocity ω̃, rad/s, body frame.
+    pub angular_velocity: [f64; 3],
+    /// GNSS position, m, world frame (valid with [`SensorFrame::FLAG_GNSS_FIX`]).
+    pub gnss_position: [f64; 3],
+    /// GNSS velocity, m/s, world frame.
+    pub gnss_velocity: [f64; 3],
+    /// Time of validity of the GNSS solution, s (it was measured then; delivered now).
+    pub gnss_t_valid_s: f64,
+    /// Measured heading ψ̃, rad, delivered with the GNSS solution.
+    pub heading_rad: f64,
+    /// Mode of the delivered solution: one of [`nav_mode`]'s values.
+    pub gnss_mode: u32,
+    /// Padding, always zero.
+    pub _pad: u32,
+}
+
+/// The positioning a drone flies on, as [`Telemetry::nav_mode`] and
+/// [`NavSample::gnss_mode`] carry it.
+pub mod nav_mode {
+    /// `navigation.mode = "truth"`: the measured state, no sensors.
+    pub const TRUTH: u8 = 0;
+    /// RTK with fixed ambiguities.
+    pub const RTK_FIXED: u8 = 1;
+    /// RTK with float ambiguities.
+    pub const RTK_FLOAT: u8 = 2;
+    /// A plain 3-D fix, no corrections.
+    pub const FIX: u8 = 3;
+    /// Sensors on, but no GNSS solution delivered yet.
+    pub const NO_FIX: u8 = 4;
+
+    /// The mode's name as scenarios and reports write it.
+    pub fn name(mode: u8) -> &'static str {
+        match mode {
+            TRUTH => "truth",
+            RTK_FIXED => "rtk_fixed",
+            RTK_FLOAT => "rtk_float",
+            FIX => "fix",
+            NO_FIX => "no_fix",
+            _ => "unknown",
+        }
+    }
+}
+
+/// The failsafes a drone's firmware runs, as [`Telemetry::failsafe`] carries them
+/// (bits of the ones that have fired) and [`Telemetry::failsafe_action`] (what the
+/// drone is doing about them).
+pub mod failsafe {
+    /// Positioning worse than the configured mode for longer than its grace time.
+    pub const POSITIONING: u8 = 1;
+    /// The estimate left the geofence (outside every inclusion polygon, or above the
+    /// ceiling).
+    pub const GEOFENCE: u8 = 2;
+    /// No share from any graph neighbour for longer than the grace time.
+    pub const NO_SHARES: u8 = 4;
+
+    /// No failsafe acts.
+    pub const ACTION_NONE: u8 = 0;
+    /// A failsafe fired; the drone reports it and flies on (`continue`, `report`).
+    pub const ACTION_CONTINUE: u8 = 1;
+    /// Holding the position where it fired.
+    pub const ACTION_HOLD: u8 = 2;
+    /// Descending to the ground; motors off after touch-down.
+    pub const ACTION_LAND: u8 = 3;
+    /// Flying back above its home, then landing.
+    pub const ACTION_RETURN: u8 = 4;
+    /// Landed: motors off.
+    pub const ACTION_LANDED: u8 = 5;
+
+    /// A kind bit's name.
+    pub fn kind_name(bit: u8) -> &'static str {
+        match bit {
+            POSITIONING => "positioning",
+            GEOFENCE => "geofence",
+            NO_SHARES => "no_shares",
+            _ => "unknown",
+        }
+    }
+
+    /// An action's name.
+    pub fn action_name(action: u8) -> &'static str {
+        match action {
+            ACTION_NONE => "none",
+            ACTION_CONTINUE => "continue",
+            ACTION_HOLD => "hold",
+            ACTION_LAND => "land",
+            ACTION_RETURN => "return",
+            ACTION_LANDED => "landed",
+            _ => "unknown",
+        }
+    }
 }
 
 impl SensorFrame {
@@ -85,6 +189,10 @@ impl SensorFrame {
     /// More obstacle surfaces were within R_d than the frame can carry
     /// ([`MAX_PERCEIVED_OBSTACLES`]); the farthest were dropped.
     pub const FLAG_OBSTACLES_TRUNCATED: u32 = 4;
+    /// Navigation sensors are on: `nav` holds this tick's IMU sample and `state` is zero.
+    pub const FLAG_NAVIGATION: u32 = 8;
+    /// A GNSS solution was delivered at this tick (`nav.gnss_*`).
+    pub const FLAG_GNSS_FIX: u32 = 16;
 
     /// An empty frame for `drone` at `tick`.
     pub fn empty(tick: u64, drone: u32) -> Self {
@@ -99,6 +207,7 @@ impl SensorFrame {
             state: [0.0; 12],
             drones: [PerceivedDrone::default(); MAX_PERCEIVED_DRONES],
             obstacles: [PerceivedObstacle::default(); MAX_PERCEIVED_OBSTACLES],
+            nav: NavSample::default(),
         }
     }
 
@@ -203,10 +312,26 @@ pub struct Telemetry {
     /// Translational observer's wind estimate ŵ taken out of U^P, m/s² (zero when off).
     pub w_hat: [f64; 3],
     /// LED colour the drone shows this tick (R, G, B, unused), 0–255; dark (0) outside
-    /// shows and for a lost drone.
+    /// shows and for a lost drone; the failsafe colour while a failsafe holds, lands or
+    /// returns it.
     pub led: [u8; 4],
+    /// The positioning the drone flew on this tick: one of [`nav_mode`]'s values.
+    pub nav_mode: u8,
+    /// Bits of the failsafes that have fired ([`failsafe`]'s kinds), latched.
+    pub failsafe: u8,
+    /// What the drone does about them: one of [`failsafe`]'s actions.
+    pub failsafe_action: u8,
     /// Padding, always zero.
-    pub _pad_led: u32,
+    pub _pad_nav: u8,
+    /// The position the drone flew on (its estimate; the measured state in truth
+    /// mode), m.
+    pub nav_p: [f64; 3],
+    /// The velocity it flew on, m/s.
+    pub nav_v: [f64; 3],
+    /// The attitude it flew on, rad.
+    pub nav_theta: [f64; 3],
+    /// Standard deviation of its position estimate per axis, m (0 in truth mode).
+    pub nav_sigma_p: [f64; 3],
 }
 
 /// Drone i → plant at tick k: the actuation to apply during the next period.

@@ -29,6 +29,7 @@
 //! position is no better than the receiver's slowly varying error.
 
 pub mod attitude;
+pub mod config;
 
 use nalgebra::{SMatrix, SVector};
 

@@ -37,7 +37,15 @@ pub enum Purpose {
     Imu = 10,
     /// The IMU's turn-on biases: six normals per drone, drawn once at tick 0.
     ImuTurnOn = 11,
+    /// The heading delivered with a GNSS solution: one normal per drone per epoch.
+    Heading = 12,
+    /// Random correction outages: a uniform (does one start?) and an exponential (how
+    /// long) per drone per epoch; `drone` = [`BASE_STATION`] for the base station.
+    RtkOutage = 13,
 }
+
+/// The `drone` key of draws that belong to the base station, not to a drone.
+pub const BASE_STATION: u32 = u32::MAX;
 
 /// Words reserved for one tick in a stream: enough for 16 normals (Box–Muller uses two
 /// 64-bit draws per pair) with room to spare.

@@ -11,11 +11,14 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use swarmshow_core::Vec3;
+use swarmshow_core::faults::Fault;
 use swarmshow_core::formation::Graph;
 pub use swarmshow_core::formation::{DroneSpec, Edge, GraphConfig};
 pub use swarmshow_core::geometry::{Airspace, Cylinder, v3};
 use swarmshow_core::msg::{MAX_DELAY_TICKS, MAX_DRONES, MAX_NEIGHBOURS};
+pub use swarmshow_core::navigation::config::{NavMode, NavigationConfig, OutageRates};
 pub use swarmshow_core::node::board::StalePolicy;
+pub use swarmshow_core::node::failsafe::{FailsafeConfig, Geofence};
 use swarmshow_core::planning::{LeaderConfig, PlannerConfig};
 pub use swarmshow_core::validation::{Check, Invalid, int_range, range};
 
@@ -91,9 +94,17 @@ pub struct Scenario {
     /// Wind: mean plus Ornstein–Uhlenbeck gusts, a translational acceleration.
     #[serde(default)]
     pub wind: WindConfig,
-    /// Scheduled faults: lost and delayed links, crashed and frozen drones, noise, gusts.
+    /// Scheduled faults: lost and delayed links, crashed and frozen drones, noise, gusts,
+    /// lost RTK corrections.
     #[serde(default)]
     pub faults: Vec<swarmshow_core::faults::Fault>,
+    /// What the drones fly on (`[navigation]`): the truth (default), or GNSS, IMU and
+    /// their estimators.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub navigation: Option<NavigationConfig>,
+    /// The drones' failsafes (`[failsafe]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failsafe: Option<FailsafeConfig>,
     /// A light show to fly: its drones, starts, graph and airspace come from it
     /// (`crate::show::fly`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -309,6 +320,9 @@ impl ValidScenario {
             wind: s.wind.clone(),
             obstacles: s.obstacles.clone(),
             faults: s.faults.clone(),
+            navigation: s.navigation.clone().unwrap_or_default(),
+            failsafe: std::sync::Arc::new(s.failsafe.clone().unwrap_or_default()),
+            geofence: std::sync::Arc::new(s.geofence()),
             yaw_deg: s.leader.yaw_deg,
             starts: (0..s.n()).map(|i| s.start_position(i)).collect(),
             offsets: s.drones.iter().map(|d| v3(d.offset)).collect(),
@@ -419,6 +433,51 @@ impl Scenario {
             .unwrap_or(path_duration + self.simulation.hold_s)
     }
 
+    /// The fence the failsafes check: `failsafe.geofence`'s polygons and ceiling, or
+    /// without either the airspace box.
+    pub fn geofence(&self) -> Geofence {
+        let g = self.failsafe.as_ref().map(|f| &f.geofence);
+        match g {
+            Some(g) if !g.polygons.is_empty() || g.ceiling_m.is_some() => Geofence {
+                polygons: g.polygons.clone(),
+                ceiling_m: g.ceiling_m.unwrap_or(f64::INFINITY),
+            },
+            _ => Geofence::of_box(self.airspace.min, self.airspace.max),
+        }
+    }
+
+    fn validate_navigation(&self) -> Check {
+        let nav = self.navigation.clone().unwrap_or_default();
+        nav.validate(self.simulation.dt).map_err(Invalid::from)?;
+        if let Some(f) = &self.failsafe {
+            f.validate()?;
+        }
+        for (k, f) in self.faults.iter().enumerate() {
+            match f {
+                Fault::SensorNoise { .. } if nav.sensors_on() => {
+                    return Err(Invalid::new(
+                        format!("faults[{k}].kind"),
+                        format!(
+                            "sensor_noise perturbs the measured state of navigation.mode = \
+                             \"truth\"; with navigation.mode = \"{}\" the drones fly on \
+                             their sensors, whose errors [navigation] configures",
+                            nav.mode.name()
+                        ),
+                    ));
+                }
+                Fault::RtkLoss { .. } if !nav.sensors_on() => {
+                    return Err(Invalid::new(
+                        format!("faults[{k}].kind"),
+                        "rtk_loss needs the sensors: set [navigation] mode = \"rtk_fixed\", \
+                         \"rtk_float\" or \"fix\"",
+                    ));
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
     /// Check every value; the first failure names its field and the allowed range.
     pub fn validate(&self) -> Check {
         if self.name.trim().is_empty() {
@@ -434,6 +493,7 @@ impl Scenario {
         self.validate_world()?;
         self.validate_swarm()?;
         self.validate_disturbances()?;
+        self.validate_navigation()?;
         if let Some(f) = &self.show_flight
             && f.len() != self.n()
         {

@@ -27,8 +27,9 @@ use nalgebra::Rotation3;
 
 use crate::Vec3;
 
-/// Gains of the filter.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Gains of the filter (`[navigation.attitude]`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct AttitudeGains {
     /// Proportional gain k_p, rad/s: the crossover between gyro and accelerometer
     /// (1 rad/s: the gyro rules above about 0.16 Hz).

@@ -22,6 +22,8 @@ use crate::faults::{DroneFault, FaultSchedule};
 use crate::geometry::v3;
 use crate::msg::{Command, SensorFrame, Share, Telemetry};
 use crate::node::board::{Selected, ShareBoard};
+use crate::node::failsafe::{Failsafes, Inputs};
+use crate::node::nav::Navigator;
 use crate::node::params::SwarmParams;
 use crate::planning::Plan;
 use crate::show::flight::{ShowFlight, Takeover};
@@ -111,6 +113,9 @@ pub struct DroneNode {
     tdo: Option<TranslationalObserver>,
     neighbour_errors: Vec<NeighbourError>,
     faults: FaultSchedule,
+    /// The estimators, when the drone flies on its sensors.
+    nav: Option<Navigator>,
+    failsafes: Failsafes,
 }
 
 impl DroneNode {
@@ -173,6 +178,21 @@ impl DroneNode {
             }),
             neighbour_errors: Vec::with_capacity(neighbours.len()),
             faults,
+            nav: swarm.navigation.sensors_on().then(|| {
+                Navigator::new(
+                    &swarm.navigation,
+                    start.p,
+                    Vec3::new(0.0, 0.0, swarm.yaw_deg.to_radians()),
+                    swarm.drone.gravity,
+                )
+            }),
+            failsafes: Failsafes::new(
+                Arc::clone(&swarm.failsafe),
+                Arc::clone(&swarm.geofence),
+                start.p,
+                !neighbours.is_empty(),
+                swarm.dt,
+            ),
         }
     }
 
@@ -221,7 +241,18 @@ impl DroneNode {
     pub fn step(&mut self, frame: &SensorFrame) -> (Share, Command) {
         let k = frame.tick;
         let t = k as f64 * self.dt;
-        let state = BodyState::from_array(&frame.state);
+        // What the drone flies on: its estimate, or the frame's measured state.
+        let (state, nav_mode, sigma_p) = match self.nav.as_mut() {
+            Some(nav) => {
+                let s = nav.step(frame, self.dt);
+                (s, nav.mode(), nav.position_sigma())
+            }
+            None => (
+                BodyState::from_array(&frame.state),
+                crate::msg::nav_mode::TRUTH,
+                Vec3::zeros(),
+            ),
+        };
         if frame.takeover > 0
             && let Some(show) = self.spare_of.take()
         {
@@ -231,12 +262,9 @@ impl DroneNode {
                     Reference::Takeover(Arc::new(Takeover::new(&show, self.id, slot, t)));
             }
         }
-        let (p_d, v_d, a_d) = self.reference.at(t);
-        let p_err = state.p - p_d;
-        let v_err = state.v - v_d;
 
-        // Consensus over the neighbours that are alive and have a usable share of
-        // tick k − delay, in drone-id order.
+        // The neighbours that are alive and have a usable share of tick k − delay, in
+        // drone-id order.
         self.neighbour_errors.clear();
         for n in 0..self.weights.len() {
             if frame.neighbour_alive & (1 << n) == 0 {
@@ -254,9 +282,31 @@ impl DroneNode {
                 });
             }
         }
+        let shares_used = self.neighbour_errors.len();
+        let over = self.failsafes.step(
+            &Inputs {
+                tick: k,
+                p: state.p,
+                v: state.v,
+                nav_mode,
+                shares_used,
+            },
+            t,
+        );
+        // A failsafe that holds, lands or returns the drone flies it alone on its own
+        // reference, as a pinned drone.
+        let (p_d, v_d, a_d) = over.reference.unwrap_or_else(|| self.reference.at(t));
+        let pinning = if over.reference.is_some() {
+            self.neighbour_errors.clear();
+            self.pinning.max(1.0)
+        } else {
+            self.pinning
+        };
+        let p_err = state.p - p_d;
+        let v_err = state.v - v_d;
         let mut u = self
             .consensus
-            .control(p_err, v_err, self.pinning, &self.neighbour_errors);
+            .control(p_err, v_err, pinning, &self.neighbour_errors);
 
         let (f_apf, capped) = if self.strategy.uses_apf() {
             self.repulsion(state.p, frame)
@@ -285,8 +335,15 @@ impl DroneNode {
             v_err: v_err.into(),
             neighbours_used: self.neighbour_errors.len() as u32,
             apf_capped: capped,
-            led: self.reference.led(t),
+            led: over.led.unwrap_or_else(|| self.reference.led(t)),
             w_hat: w_hat.into(),
+            nav_mode,
+            failsafe: self.failsafes.state().fired,
+            failsafe_action: self.failsafes.state().action,
+            nav_p: state.p.into(),
+            nav_v: state.v.into(),
+            nav_theta: state.theta.into(),
+            nav_sigma_p: sigma_p.into(),
             ..Telemetry::default()
         };
         let mut command = Command {
@@ -330,6 +387,11 @@ impl DroneNode {
         }
         if let Some(o) = self.tdo.as_mut() {
             o.step(state.p, applied, self.dt);
+        }
+        if over.motors_off {
+            command.thrust = 0.0;
+            command.moments = [0.0; 3];
+            command.accel = [0.0; 3];
         }
         command.telemetry = telemetry;
         let share = Share {

@@ -5,8 +5,11 @@
 
 pub mod board;
 pub mod drone;
+pub mod failsafe;
+pub mod nav;
 pub mod params;
 pub mod plant;
+pub mod sensing;
 
 pub use board::ShareBoard;
 pub use drone::DroneNode;

@@ -14,7 +14,10 @@ use crate::dynamics::quadrotor::QuadrotorParams;
 use crate::faults::Fault;
 use crate::formation::Graph;
 use crate::geometry::{Cylinder, v3};
+use crate::navigation::config::NavigationConfig;
 pub use crate::node::board::StalePolicy;
+use crate::node::failsafe::{FailsafeConfig, Geofence};
+use std::sync::Arc;
 
 /// Everything the plant and the drone nodes of one swarm are built from: the
 /// parameter sections of a validated scenario, the drones' start positions and
@@ -53,6 +56,12 @@ pub struct SwarmParams {
     pub offsets: Vec<Vec3>,
     /// The communication graph, adjacency lists sorted by neighbour id.
     pub graph: Graph,
+    /// What the drones fly on: the truth, or their sensors and estimators.
+    pub navigation: NavigationConfig,
+    /// The drones' failsafes.
+    pub failsafe: Arc<FailsafeConfig>,
+    /// The geofence the failsafes check (the scenario's, or its airspace box).
+    pub geofence: Arc<Geofence>,
 }
 
 impl SwarmParams {
@@ -294,6 +303,9 @@ pub(crate) mod tests {
             starts: vec![Vec3::zeros(); n],
             offsets: vec![Vec3::zeros(); n],
             graph: Graph::new(n, &[], &vec![1.0; n]),
+            navigation: NavigationConfig::default(),
+            failsafe: Arc::new(FailsafeConfig::default()),
+            geofence: Arc::new(Geofence::of_box([-1e3, -1e3, -1e3], [1e3, 1e3, 1e3])),
         }
     }
 }

@@ -12,10 +12,11 @@ use crate::dynamics::quadrotor::{Actuation, BodyState, Quadrotor};
 use crate::faults::FaultSchedule;
 use crate::geometry::{Cylinder, v3};
 use crate::msg::{
-    Command, MAX_PERCEIVED_DRONES, MAX_PERCEIVED_OBSTACLES, PerceivedDrone, PerceivedObstacle,
-    SensorFrame,
+    Command, MAX_PERCEIVED_DRONES, MAX_PERCEIVED_OBSTACLES, NavSample, PerceivedDrone,
+    PerceivedObstacle, SensorFrame,
 };
 use crate::node::params::{OnDroneLoss, SwarmParams};
+use crate::node::sensing::Sensing;
 use crate::rng::{KeyedRng, Purpose};
 use crate::spatial::SpatialGrid;
 use rayon::prelude::*;
@@ -45,6 +46,8 @@ pub struct Plant {
     perception: SpatialGrid,
     /// Body positions as the perception grid was built from them.
     positions: Vec<Vec3>,
+    /// The navigation sensors, with `navigation.mode` other than `truth`.
+    sensing: Option<Sensing>,
     tick: u64,
 }
 
@@ -102,10 +105,22 @@ impl Plant {
             present: vec![true; n],
             perception: SpatialGrid::new(),
             positions: Vec::new(),
+            sensing: swarm
+                .navigation
+                .sensors_on()
+                .then(|| Sensing::new(&swarm.navigation, seed, swarm.dt, n)),
             tick: 0,
         };
         plant.rebuild_perception();
+        plant.sense();
         plant
+    }
+
+    /// Sample the navigation sensors at the current tick (nothing in truth mode).
+    fn sense(&mut self) {
+        if let Some(s) = self.sensing.as_mut() {
+            s.sense(self.tick, &self.bodies, &self.alive, &self.faults);
+        }
     }
 
     fn rebuild_perception(&mut self) {
@@ -231,8 +246,22 @@ impl Plant {
         f.neighbour_alive = 0;
         f.takeover = 0;
         let me = self.bodies[i].p;
-        f.state = self.bodies[i].to_array();
-        if let Some(sigma) = self.faults.sensor_noise(i, self.tick) {
+        if let Some(sensing) = &self.sensing {
+            // The drone flies on its sensors: no state in the frame.
+            let (sample, fix) = sensing.sample(i);
+            f.state = [0.0; 12];
+            f.nav = *sample;
+            f.flags |= SensorFrame::FLAG_NAVIGATION;
+            if fix {
+                f.flags |= SensorFrame::FLAG_GNSS_FIX;
+            }
+        } else {
+            f.state = self.bodies[i].to_array();
+            f.nav = NavSample::default();
+        }
+        if self.sensing.is_none()
+            && let Some(sigma) = self.faults.sensor_noise(i, self.tick)
+        {
             let mut r = KeyedRng::new(self.seed, Purpose::SensorNoise, i as u32, self.tick);
             for (k, x) in f.state.iter_mut().enumerate() {
                 *x += sigma[k / 3] * r.normal();
@@ -377,6 +406,7 @@ impl Plant {
         }
         self.tick += 1;
         self.rebuild_perception();
+        self.sense();
     }
 
     /// The attitude disturbance D_i(t) acting on drone `i` at time `t`, rad/s².

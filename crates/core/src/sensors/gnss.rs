@@ -450,6 +450,9 @@ pub struct RtkOutage {
     config: RtkOutageConfig,
     rate_hz: f64,
     mode: GnssMode,
+    /// The best mode the receiver reaches with corrections (a float-only receiver, or
+    /// one with no base station at all).
+    best: GnssMode,
     lost_since: Option<u64>,
     back_since: Option<u64>,
 }
@@ -461,9 +464,18 @@ impl RtkOutage {
             config: config.outage,
             rate_hz: config.rate_hz,
             mode,
+            best: GnssMode::RtkFixed,
             lost_since: None,
             back_since: None,
         }
+    }
+
+    /// The same link for a receiver that never does better than `best` (RTK float
+    /// for one that cannot resolve its ambiguities, fix without a base station).
+    pub fn capped(mut self, best: GnssMode) -> Self {
+        self.best = best;
+        self.mode = self.mode.max(best);
+        self
     }
 
     /// The mode at `epoch`, given whether corrections are available at this epoch.
@@ -494,6 +506,7 @@ impl RtkOutage {
                 self.mode = GnssMode::RtkFloat;
             }
         }
+        self.mode = self.mode.max(self.best);
         self.mode
     }
 
@@ -534,6 +547,12 @@ impl GnssReceiver {
             error_m: stationary(config, GnssModeErrors::sigma_drone, w),
             outage: RtkOutage::new(config, mode),
         }
+    }
+
+    /// The same receiver, never better than `best` ([`RtkOutage::capped`]).
+    pub fn capped(mut self, best: GnssMode) -> Self {
+        self.outage = self.outage.capped(best);
+        self
     }
 
     /// The fix of the epoch `common` is at. `corrections`: whether RTK corrections

@@ -28,8 +28,9 @@ use swarmshow_core::msg::{Command, StateVector};
 /// First bytes of every log file.
 pub const LOG_MAGIC: &[u8; 8] = b"SWSHLOG\0";
 /// Version of the record layout; bumped on any change of [`Record`] or its framing
-/// (3: records framed with their length and CRC-32, the header's [`LogOrigin`]).
-pub const LOG_FORMAT_VERSION: u32 = 3;
+/// (3: records framed with their length and CRC-32, the header's [`LogOrigin`]; 4: the
+/// commands' telemetry carries the navigation estimate and the failsafe state).
+pub const LOG_FORMAT_VERSION: u32 = 4;
 
 /// Bytes in front of every record's payload: its length and its CRC-32 (u32 LE each).
 pub const RECORD_PREFIX_BYTES: u64 = 8;

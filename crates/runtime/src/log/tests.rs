@@ -236,7 +236,8 @@ fn a_version_2_log_gets_the_version_message() {
     std::fs::write(&path, &bytes).expect("write");
     let text = LogReader::open(&path).expect_err("refused").to_string();
     assert!(
-        text.contains("log format 2") && text.contains("reads format 3"),
+        text.contains("log format 2")
+            && text.contains(&format!("reads format {LOG_FORMAT_VERSION}")),
         "{text}"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -234,6 +234,7 @@ pub fn event_kind(kind: EventKind) -> &'static str {
         EventKind::PerceptionTruncated => "perception_truncated",
         EventKind::GraphChange => "graph_change",
         EventKind::SpareTakeover => "spare_takeover",
+        EventKind::Failsafe => "failsafe",
     }
 }
 
@@ -682,6 +683,7 @@ mod tests {
             EventKind::PerceptionTruncated,
             EventKind::GraphChange,
             EventKind::SpareTakeover,
+            EventKind::Failsafe,
         ] {
             let json = serde_json::to_string(&kind).expect("serialises");
             assert_eq!(json, format!("\"{}\"", event_kind(kind)));
