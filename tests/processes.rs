@@ -82,6 +82,42 @@ fn paper_scenario_flies_the_same_in_every_layout() {
 }
 
 #[test]
+fn a_flight_on_sensors_flies_the_same_in_every_layout() {
+    // GNSS, IMU and heading sampled by the plant; each drone's estimators and
+    // failsafes in its own process: drone 1 loses its corrections (its receiver falls
+    // to float after 1 s) and holds 0.5 s later, the same tick in every layout.
+    let s = Scenario::load(&repo().join("config/paper.toml"))
+        .expect("config/paper.toml")
+        .edited(|s| {
+            s.simulation.log_every = 1;
+            s.simulation.duration_s = Some(8.0);
+            let mut nav = swarmshow::config::NavigationConfig {
+                mode: swarmshow::config::NavMode::RtkFixed,
+                ..Default::default()
+            };
+            nav.gnss.outage.fixed_to_float_s = 1.0;
+            s.navigation = Some(nav);
+            let mut f = swarmshow::config::FailsafeConfig::default();
+            f.positioning.grace_s = 0.5;
+            s.failsafe = Some(f);
+            s.faults.push(swarmshow::faults::Fault::RtkLoss {
+                drone: Some(1),
+                ticks: [500, 2500],
+            });
+        })
+        .expect("valid");
+    let seq = all_layouts_agree(s, "navigation");
+    assert_eq!(seq.navigation.mode, "rtk_fixed");
+    assert!(seq.navigation.estimate_error_rms_m > 0.0);
+    let fired: Vec<(u32, &str)> = seq
+        .failsafes
+        .iter()
+        .map(|r| (r.drone, r.action.as_str()))
+        .collect();
+    assert_eq!(fired, vec![(1, "hold")], "{:?}", seq.failsafes);
+}
+
+#[test]
 fn a_crashed_drone_process_is_lost_at_the_same_tick_in_every_layout() {
     // The process really aborts; the plant finds its node dead and declares it lost at
     // the tick it failed to answer, as the in-process layouts do.

@@ -18,7 +18,7 @@ pub use swarmshow_core::geometry::{Airspace, Cylinder, v3};
 use swarmshow_core::msg::{MAX_DELAY_TICKS, MAX_DRONES, MAX_NEIGHBOURS};
 pub use swarmshow_core::navigation::config::{NavMode, NavigationConfig, OutageRates};
 pub use swarmshow_core::node::board::StalePolicy;
-pub use swarmshow_core::node::failsafe::{FailsafeConfig, Geofence};
+pub use swarmshow_core::node::failsafe::{FailsafeConfig, FenceAction, FlightAction, Geofence};
 use swarmshow_core::planning::{LeaderConfig, PlannerConfig};
 pub use swarmshow_core::validation::{Check, Invalid, int_range, range};
 

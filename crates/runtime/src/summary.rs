@@ -73,6 +73,43 @@ pub struct Summary {
     /// The log recorded every this many ticks.
     #[serde(default)]
     pub log_every: u64,
+    /// What the drones flew on, and how far their estimates were from the truth.
+    #[serde(default)]
+    pub navigation: NavigationSummary,
+    /// Every failsafe that fired, in tick order.
+    #[serde(default)]
+    pub failsafes: Vec<FailsafeRecord>,
+}
+
+/// What the drones flew on, and how far their estimates were from the truth: over
+/// every live drone and tick, |p̂ − p| of the position each drone flew on (the
+/// measured state in truth mode: zero unless a `sensor_noise` fault acts).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct NavigationSummary {
+    /// `truth`, `rtk_fixed`, `rtk_float` or `fix`.
+    pub mode: String,
+    /// RMS of the estimate's position error, m.
+    pub estimate_error_rms_m: f64,
+    /// Largest position error, m.
+    pub estimate_error_max_m: f64,
+    /// The drone of the largest error.
+    pub estimate_error_max_drone: Option<u32>,
+    /// Time of the largest error, s.
+    #[serde(default)]
+    pub estimate_error_max_t_s: f64,
+}
+
+/// One failsafe that fired.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FailsafeRecord {
+    /// `positioning`, `geofence` or `no_shares`.
+    pub kind: String,
+    /// The drone.
+    pub drone: u32,
+    /// When it fired, s.
+    pub t_s: f64,
+    /// What it does: `continue`, `report`, `hold`, `land` or `return`.
+    pub action: String,
 }
 
 /// The flown show against its design: drift and the safety check of the flight.
@@ -232,6 +269,44 @@ impl fmt::Display for Summary {
                 sh.violations,
                 sh.min_distance_m
                     .map_or("-".to_string(), |d| format!("{d:.3} m"))
+            )?;
+        }
+        let nav = &self.navigation;
+        if !nav.mode.is_empty() && nav.mode != "truth" {
+            writeln!(
+                f,
+                "navigation        {}: estimate error RMS {:.3} m, max {:.3} m (drone {}, t = {:.2} s)",
+                nav.mode,
+                nav.estimate_error_rms_m,
+                nav.estimate_error_max_m,
+                nav.estimate_error_max_drone
+                    .map_or("-".to_string(), |d| d.to_string()),
+                nav.estimate_error_max_t_s
+            )?;
+        }
+        if !self.failsafes.is_empty() {
+            let mut kinds: Vec<(String, String, usize)> = Vec::new();
+            for r in &self.failsafes {
+                match kinds
+                    .iter_mut()
+                    .find(|(k, a, _)| *k == r.kind && *a == r.action)
+                {
+                    Some(x) => x.2 += 1,
+                    None => kinds.push((r.kind.clone(), r.action.clone(), 1)),
+                }
+            }
+            let parts: Vec<String> = kinds
+                .iter()
+                .map(|(k, a, n)| format!("{n} {k} → {a}"))
+                .collect();
+            let first = &self.failsafes[0];
+            writeln!(
+                f,
+                "failsafes         {} ({}; first drone {} at t = {:.2} s)",
+                self.failsafes.len(),
+                parts.join(", "),
+                first.drone,
+                first.t_s
             )?;
         }
         write!(f, "events            {}", self.events.len())

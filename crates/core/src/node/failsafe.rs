@@ -140,6 +140,9 @@ pub struct FailsafeConfig {
     pub land_speed_m_s: f64,
     /// Speed of a return, m/s (2).
     pub return_speed_m_s: f64,
+    /// Deceleration of a hold or a landing from the speed the drone had, m/s² (3:
+    /// PX4's `MPC_ACC_HOR` default).
+    pub brake_m_s2: f64,
     /// Positioning degraded.
     pub positioning: PositioningFailsafe,
     /// Geofence breach.
@@ -154,6 +157,7 @@ impl Default for FailsafeConfig {
             led: [255, 0, 255],
             land_speed_m_s: 0.7,
             return_speed_m_s: 2.0,
+            brake_m_s2: 3.0,
             positioning: PositioningFailsafe::default(),
             geofence: GeofenceConfig::default(),
             no_shares: NoSharesFailsafe::default(),
@@ -277,12 +281,12 @@ fn inside(poly: &[[f64; 2]], x: f64, y: f64) -> bool {
 /// Where a failsafe takes the drone.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Motion {
-    Hold {
-        p: Vec3,
-    },
-    /// Straight down from `from` (at `t0`) at `speed` to `z_end`.
+    /// Brake from `p`, `v` (at `t0`) to a stop, and stay.
+    Hold { p: Vec3, v: Vec3, t0: f64 },
+    /// Brake horizontally from `from`, `v` (at `t0`) while descending at `speed`.
     Land {
         from: Vec3,
+        v: Vec3,
         t0: f64,
         speed: f64,
     },
@@ -293,6 +297,30 @@ enum Motion {
         t0: f64,
         speed: f64,
     },
+}
+
+/// From `p` at velocity `v`, braking at `a` to a stop: the reference `tau` later
+/// (P^d, Ṗ^d, P̈^d).
+fn brake(p: Vec3, v: Vec3, tau: f64, a: f64) -> (Vec3, Vec3, Vec3) {
+    let speed = v.norm();
+    if speed <= 0.0 {
+        return (p, Vec3::zeros(), Vec3::zeros());
+    }
+    let dir = v / speed;
+    let t_stop = speed / a;
+    if tau < t_stop {
+        (
+            p + dir * (speed * tau - 0.5 * a * tau * tau),
+            dir * (speed - a * tau),
+            -dir * a,
+        )
+    } else {
+        (
+            p + dir * (speed * speed / (2.0 * a)),
+            Vec3::zeros(),
+            Vec3::zeros(),
+        )
+    }
 }
 
 /// The reference a landing descends to: a little below the ground, so that the
@@ -437,9 +465,14 @@ impl Failsafes {
         self.state.action = action;
         let c = &self.config;
         self.motion = match action {
-            fs::ACTION_HOLD => Some(Motion::Hold { p: inp.p }),
+            fs::ACTION_HOLD => Some(Motion::Hold {
+                p: inp.p,
+                v: inp.v,
+                t0: t,
+            }),
             fs::ACTION_LAND => Some(Motion::Land {
                 from: inp.p,
+                v: Vec3::new(inp.v.x, inp.v.y, 0.0),
                 t0: t,
                 speed: c.land_speed_m_s,
             }),
@@ -474,9 +507,18 @@ impl Failsafes {
                 led: Some(led),
             };
         }
+        let a = self.config.brake_m_s2;
         let reference = match motion {
-            Motion::Hold { p } => (p, Vec3::zeros(), Vec3::zeros()),
-            Motion::Land { from, t0, speed } => self.landing(from, t0, speed, inp, t),
+            Motion::Hold { p, v, t0 } => brake(p, v, t - t0, a),
+            Motion::Land { from, v, t0, speed } => {
+                let (p_h, v_h, a_h) = brake(from, v, t - t0, a);
+                let (p_z, v_z, _) = self.landing(from, t0, speed, inp, t);
+                (
+                    Vec3::new(p_h.x, p_h.y, p_z.z),
+                    Vec3::new(v_h.x, v_h.y, v_z.z),
+                    a_h,
+                )
+            }
             Motion::Return {
                 from,
                 to,
@@ -492,6 +534,7 @@ impl Failsafes {
                 } else {
                     self.motion = Some(Motion::Land {
                         from: to,
+                        v: Vec3::zeros(),
                         t0: t,
                         speed: self.config.land_speed_m_s,
                     });
@@ -610,6 +653,22 @@ mod tests {
         assert_eq!(f.state().action, fs::ACTION_HOLD);
         assert_eq!(o.reference.map(|r| r.0), Some(here));
         assert_eq!(o.led, Some([255, 0, 255, 0]));
+        // A drone moving when it fires brakes at 3 m/s² to a stop: 6 m/s stops in 2 s
+        // and 6 m further on.
+        let mut g = failsafes(FailsafeConfig::default());
+        let mut moving = inputs(300, here, nav_mode::RTK_FLOAT, 1);
+        moving.v = Vec3::new(6.0, 0.0, 0.0);
+        g.degraded_since = Some(0);
+        let o = g.step(&moving, 3.0);
+        let (p, v, a) = o.reference.expect("braking");
+        assert_eq!((p, v, a), (here, moving.v, Vec3::new(-3.0, 0.0, 0.0)));
+        let o = g.step(&inputs(400, here, nav_mode::RTK_FLOAT, 1), 4.0);
+        assert_eq!(o.reference.map(|r| r.1), Some(Vec3::new(3.0, 0.0, 0.0)));
+        let o = g.step(&inputs(600, here, nav_mode::RTK_FLOAT, 1), 6.0);
+        assert_eq!(
+            o.reference.map(|r| (r.0, r.1)),
+            Some((here + Vec3::new(6.0, 0.0, 0.0), Vec3::zeros()))
+        );
         // Latched: the fix coming back does not release it.
         let o = f.step(&inputs(301, here + Vec3::x(), nav_mode::RTK_FIXED, 1), 3.01);
         assert_eq!(o.reference.map(|r| r.0), Some(here));

@@ -132,7 +132,9 @@ impl Sensing {
         faults: &FaultSchedule,
     ) {
         let dt = self.dt;
-        let epoch = tick.is_multiple_of(self.epoch_ticks).then_some(tick / self.epoch_ticks);
+        let epoch = tick
+            .is_multiple_of(self.epoch_ticks)
+            .then_some(tick / self.epoch_ticks);
         if let Some(e) = epoch {
             if e > 0 {
                 self.common.step();

@@ -24,7 +24,8 @@ use super::{RunDir, RunError, tick_count};
 use crate::config::{ValidScenario, v3};
 use crate::log::{Event, EventKind, StateHash};
 use crate::show::fly::{ShowFlight, Takeover};
-use crate::summary::{Connectivity, Summary};
+use crate::summary::{Connectivity, FailsafeRecord, NavigationSummary, Summary};
+use swarmshow_core::msg::{failsafe as fs, nav_mode};
 
 /// Everything the plant side keeps during a flight.
 pub struct Flight {
@@ -93,6 +94,19 @@ struct LossTally {
     connectivity: Vec<Connectivity>,
     /// Per drone, the lost slot it flies as a spare (with its takeover path).
     takeovers: Vec<Option<(usize, Takeover)>>,
+}
+
+/// What the flight tallies of the drones' navigation and failsafes, every tick.
+struct NavTally {
+    /// Per drone, the failsafe bits its last command carried.
+    fired: Vec<u8>,
+    /// Every failsafe that fired.
+    records: Vec<FailsafeRecord>,
+    /// Σ |p̂ − p|² and the count of its terms.
+    sum_sq: f64,
+    count: u64,
+    /// The largest |p̂ − p|, its drone and tick.
+    max: (f64, u32, u64),
 }
 
 impl Flight {
@@ -222,6 +236,13 @@ impl Flight {
             .collect();
         fault_starts.sort();
         let mut next_fault = 0;
+        let mut nav = NavTally {
+            fired: vec![0; n],
+            records: Vec::new(),
+            sum_sq: 0.0,
+            count: 0,
+            max: (0.0, 0, 0),
+        };
         let pool = self.pool.clone();
         for k in 0..self.ticks {
             self.note_faults(k, &fault_starts, &mut next_fault)?;
@@ -246,6 +267,7 @@ impl Flight {
                 &mut desired,
             );
             self.hash.tick(k, self.plant.alive(), &states, &commands);
+            self.note_navigation(k, &commands, &positions, &mut nav)?;
             let view = TickView {
                 tick: k,
                 t_s: t,
@@ -262,7 +284,86 @@ impl Flight {
             progress(k + 1, self.ticks);
         }
         link.finish(self.ticks, self.plant.alive())?;
-        self.finish(losses)
+        self.finish(losses, nav)
+    }
+
+    /// Tally the estimate's error of every live drone at tick `k`, and record a
+    /// `failsafe` event for each failsafe a drone's command says has newly fired.
+    fn note_navigation(
+        &mut self,
+        k: u64,
+        commands: &[Command],
+        positions: &[Vec3],
+        nav: &mut NavTally,
+    ) -> Result<(), RunError> {
+        let alive = self.plant.alive();
+        let mut new = Vec::new();
+        for (i, c) in commands.iter().enumerate() {
+            if !alive[i] {
+                continue;
+            }
+            let tel = &c.telemetry;
+            let e = (v3(tel.nav_p) - positions[i]).norm();
+            nav.sum_sq += e * e;
+            nav.count += 1;
+            if e > nav.max.0 {
+                nav.max = (e, i as u32, k);
+            }
+            let started = tel.failsafe & !nav.fired[i];
+            nav.fired[i] |= tel.failsafe;
+            for bit in [fs::POSITIONING, fs::GEOFENCE, fs::NO_SHARES] {
+                if started & bit != 0 {
+                    new.push((i, bit, *tel));
+                }
+            }
+        }
+        let config = self.scenario.failsafe.clone().unwrap_or_default();
+        let t = k as f64 * self.plant.dt();
+        for (i, bit, tel) in new {
+            let (reason, action) = match bit {
+                fs::POSITIONING => (
+                    format!(
+                        "positioning {} for {} s (requires {})",
+                        nav_mode::name(tel.nav_mode),
+                        config.positioning.grace_s,
+                        config.positioning.require.name()
+                    ),
+                    serde_name(&config.positioning.action),
+                ),
+                fs::GEOFENCE => (
+                    format!(
+                        "estimate ({:.2}, {:.2}, {:.2}) m outside the geofence",
+                        tel.nav_p[0], tel.nav_p[1], tel.nav_p[2]
+                    ),
+                    serde_name(&config.geofence.action),
+                ),
+                _ => (
+                    format!(
+                        "no share from any neighbour for {} s",
+                        config.no_shares.grace_s
+                    ),
+                    serde_name(&config.no_shares.action),
+                ),
+            };
+            let kind = fs::kind_name(bit);
+            nav.records.push(FailsafeRecord {
+                kind: kind.to_string(),
+                drone: i as u32,
+                t_s: t,
+                action: action.clone(),
+            });
+            self.event(Event {
+                tick: k,
+                kind: EventKind::Failsafe,
+                drone: Some(i as u32),
+                other: None,
+                detail: format!(
+                    "{kind}: {reason} → {action} (in force: {})",
+                    fs::action_name(tel.failsafe_action)
+                ),
+            })?;
+        }
+        Ok(())
     }
 
     /// Hand `e` to every sink and keep it for the summary.
@@ -411,7 +512,7 @@ impl Flight {
     }
 
     /// The summary of what the flight itself knows; each sink's `finish` adds its part.
-    fn finish(mut self, losses: LossTally) -> Result<Summary, RunError> {
+    fn finish(mut self, losses: LossTally, nav: NavTally) -> Result<Summary, RunError> {
         let dt = self.plant.dt();
         let hash = self.hash.value();
         let mut summary = Summary {
@@ -447,6 +548,23 @@ impl Flight {
             // Without a `LogSink` there is no log.
             log_bytes: 0,
             log_every: 0,
+            navigation: NavigationSummary {
+                mode: self
+                    .scenario
+                    .navigation
+                    .as_ref()
+                    .map_or("truth", |n| n.mode.name())
+                    .to_string(),
+                estimate_error_rms_m: if nav.count > 0 {
+                    (nav.sum_sq / nav.count as f64).sqrt()
+                } else {
+                    0.0
+                },
+                estimate_error_max_m: nav.max.0,
+                estimate_error_max_drone: (nav.count > 0).then_some(nav.max.1),
+                estimate_error_max_t_s: nav.max.2 as f64 * dt,
+            },
+            failsafes: nav.records,
         };
         let end = FlightEnd {
             ticks: self.ticks,
@@ -533,6 +651,14 @@ const CUTS: [Cut; 2] = [
 /// The flags of [`CUTS`].
 const CUT_FLAGS: u32 =
     SensorFrame::FLAG_PERCEPTION_TRUNCATED | SensorFrame::FLAG_OBSTACLES_TRUNCATED;
+
+/// The name serde gives an enum value (`hold`, `report`, …).
+fn serde_name<T: serde::Serialize>(value: &T) -> String {
+    serde_json::to_value(value)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
 
 /// Zero the commands of drones that are not live: whatever a lost drone's slot holds
 /// never reaches the plant.

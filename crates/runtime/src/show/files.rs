@@ -339,7 +339,9 @@ pub fn check_run(
     let flown = crate::show::flown::FlownShow::from_run(dir)?;
     let lim = limits(flown.design.limits.clone());
     let report = check::check(&flown, &lim, fps, workers, progress)?;
-    Ok((report, flown.drift()))
+    let mut drift = flown.drift();
+    drift.close_in_failsafe = flown.failsafe_in(&report);
+    Ok((report, drift))
 }
 
 /// Write the flown (or, with `designed`, the designed) show of a run directory as a

@@ -39,6 +39,12 @@ pub struct FlownShow {
     pub leds: Vec<Vec<[u8; 3]>>,
     /// Spares that took a lost drone's slot, with their new design.
     pub takeovers: Vec<Option<Takeover>>,
+    /// The position each drone flew on (its estimate) per frame, m.
+    pub estimates: Vec<Vec<Vec3>>,
+    /// The failsafe action each drone took per frame (`msg::failsafe::ACTION_*`).
+    pub failsafe: Vec<Vec<u8>>,
+    /// What the drones flew on: `truth` or their sensors' mode.
+    pub navigation: String,
 }
 
 /// Drift statistics of one drone over one kind of stretch.
@@ -90,6 +96,32 @@ pub struct DriftReport {
     pub transitions_max_m: f64,
     /// Drones that drifted more than [`FIRMWARE_DRIFT_LIMIT_M`].
     pub over_limit: Vec<String>,
+    /// What the drones flew on: `truth`, or the mode of their sensors.
+    pub navigation: String,
+    /// RMS of |p̂ − p| (the position a drone flew on against its true one) over every
+    /// live drone and frame, m: apart from the drift, which is the truth against the
+    /// design.
+    pub estimate_error_rms_m: f64,
+    /// Largest |p̂ − p|, m.
+    pub estimate_error_max_m: f64,
+    /// The drone of the largest estimate error.
+    pub estimate_error_max_drone: Option<String>,
+    /// Close pairs of the check (its `min_distance` violations, at their worst moment)
+    /// in which a drone was in failsafe ([`FlownShow::failsafe_in`] fills it).
+    pub close_in_failsafe: Vec<CloseInFailsafe>,
+}
+
+/// A close pair of the flown check at whose worst moment a drone was in failsafe.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CloseInFailsafe {
+    /// The two drones.
+    pub drones: Vec<String>,
+    /// The moment, s.
+    pub t_s: f64,
+    /// The distance then, m.
+    pub distance_m: f64,
+    /// The drones in failsafe then and what each did (`hold`, `land`, …).
+    pub in_failsafe: Vec<(String, String)>,
 }
 
 #[derive(Default)]
@@ -214,6 +246,13 @@ impl FlownShow {
             velocities: Vec::with_capacity(log.frames.len()),
             alive: Vec::with_capacity(log.frames.len()),
             leds: Vec::with_capacity(log.frames.len()),
+            estimates: Vec::with_capacity(log.frames.len()),
+            failsafe: Vec::with_capacity(log.frames.len()),
+            navigation: scenario
+                .navigation
+                .as_ref()
+                .map_or("truth", |n| n.mode.name())
+                .to_string(),
         };
         for f in &log.frames {
             if f.states.len() != n || f.commands.len() != n || f.alive.len() != n {
@@ -236,6 +275,18 @@ impl FlownShow {
                     .collect(),
             );
             out.alive.push(f.alive.clone());
+            out.estimates.push(
+                f.commands
+                    .iter()
+                    .map(|c| Vec3::from(c.telemetry.nav_p))
+                    .collect(),
+            );
+            out.failsafe.push(
+                f.commands
+                    .iter()
+                    .map(|c| c.telemetry.failsafe_action)
+                    .collect(),
+            );
             out.leds.push(
                 f.commands
                     .iter()
@@ -305,6 +356,20 @@ impl FlownShow {
             let max = accs.iter().map(|a| a.max).fold(0.0, f64::max);
             (if c > 0 { (s / c as f64).sqrt() } else { 0.0 }, max)
         };
+        let mut est = Acc::default();
+        let mut est_drone = None;
+        for (k, &t) in self.times.iter().enumerate() {
+            for i in 0..n {
+                if self.alive[k][i] {
+                    let e = (self.estimates[k][i] - self.positions[k][i]).norm();
+                    if e > est.max {
+                        est_drone = Some(i);
+                    }
+                    est.add(e, t);
+                }
+            }
+        }
+        let est = est.stats();
         let (rms, max) = pool(&all);
         let worst = (0..n)
             .filter(|&i| all[i].n > 0)
@@ -332,7 +397,53 @@ impl FlownShow {
                 .filter(|&i| all[i].max > FIRMWARE_DRIFT_LIMIT_M)
                 .map(|i| self.design.names[i].clone())
                 .collect(),
+            navigation: self.navigation.clone(),
+            estimate_error_rms_m: est.rms_m,
+            estimate_error_max_m: est.max_m,
+            estimate_error_max_drone: est_drone.map(|i| self.design.names[i].clone()),
+            close_in_failsafe: Vec::new(),
         }
+    }
+
+    /// The failsafe action drone `i` was taking at `t` (`msg::failsafe::ACTION_*`; at
+    /// the last recorded frame at or before `t`).
+    pub fn failsafe_action(&self, i: usize, t: f64) -> u8 {
+        self.failsafe[self.frame_at(t)][i]
+    }
+
+    /// The close pairs of `report` (its `min_distance` violations, at their worst
+    /// moment) in which a drone was holding, landing, returning or landed.
+    pub fn failsafe_in(
+        &self,
+        report: &swarmshow_core::show::check::Report,
+    ) -> Vec<CloseInFailsafe> {
+        use swarmshow_core::msg::failsafe as fs;
+        let index = |name: &str| self.design.names.iter().position(|n| n == name);
+        let mut out = Vec::new();
+        for v in report
+            .violations
+            .iter()
+            .filter(|v| v.check == "min_distance")
+        {
+            let t = v.t_worst_s;
+            let in_failsafe: Vec<(String, String)> = v
+                .drones
+                .iter()
+                .filter_map(|d| {
+                    let a = self.failsafe_action(index(d)?, t);
+                    (a >= fs::ACTION_HOLD).then(|| (d.clone(), fs::action_name(a).to_string()))
+                })
+                .collect();
+            if !in_failsafe.is_empty() {
+                out.push(CloseInFailsafe {
+                    drones: v.drones.clone(),
+                    t_s: t,
+                    distance_m: v.worst,
+                    in_failsafe,
+                });
+            }
+        }
+        out
     }
 }
 
@@ -443,13 +554,44 @@ impl std::fmt::Display for DriftReport {
             write!(
                 f,
                 "  over the {FIRMWARE_DRIFT_LIMIT_M} m firmware drift limit: none"
-            )
+            )?;
         } else {
             write!(
                 f,
                 "  over the {FIRMWARE_DRIFT_LIMIT_M} m firmware drift limit: {}",
                 self.over_limit.join(", ")
-            )
+            )?;
+        }
+        if self.navigation != "truth" {
+            write!(
+                f,
+                "\nestimate error     RMS {:.3} m, max {:.3} m ({}), flying on {}",
+                self.estimate_error_rms_m,
+                self.estimate_error_max_m,
+                self.estimate_error_max_drone.as_deref().unwrap_or("-"),
+                self.navigation
+            )?;
+        }
+        if self.close_in_failsafe.is_empty() {
+            Ok(())
+        } else {
+            write!(f, "\nclose pairs with a drone in failsafe:")?;
+            for c in &self.close_in_failsafe {
+                let who: Vec<String> = c
+                    .in_failsafe
+                    .iter()
+                    .map(|(d, a)| format!("{d} {a}"))
+                    .collect();
+                write!(
+                    f,
+                    "\n  {} at t = {:.2} s, {:.3} m ({})",
+                    c.drones.join(" / "),
+                    c.t_s,
+                    c.distance_m,
+                    who.join(", ")
+                )?;
+            }
+            Ok(())
         }
     }
 }
