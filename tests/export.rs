@@ -20,6 +20,7 @@ use swarmshow::config::ValidScenario;
 use swarmshow::export::{ExportOptions, Format, export};
 use swarmshow::faults::Fault;
 use swarmshow::log::{Event, LogFrame, RunLog};
+use swarmshow::msg::{failsafe, nav_mode};
 use swarmshow::run::run_in_process;
 use swarmshow::show::flown::FlownShow;
 use swarmshow::transport::Layout;
@@ -169,6 +170,34 @@ fn expected(name: &str, f: &LogFrame, i: usize, dt: f64, slot: Vec3) -> f64 {
     if let Some(k) = axis(name, ["led_r", "led_g", "led_b"]) {
         return f64::from(t.led[k]);
     }
+    if let Some(k) = xyz("est_", "_m") {
+        return t.nav_p[k];
+    }
+    if let Some(k) = xyz("est_v", "_mps") {
+        return t.nav_v[k];
+    }
+    if let Some(k) = angles("est_", "_rad") {
+        return t.nav_theta[k];
+    }
+    if let Some(k) = xyz("est_sigma_", "_m") {
+        return t.nav_sigma_p[k];
+    }
+    match name {
+        "est_error_m" => {
+            let d: Vec<f64> = (0..3).map(|k| t.nav_p[k] - s[k]).collect();
+            (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+        }
+        // The name columns read back as their codes (`code_of`).
+        "nav_mode" => f64::from(t.nav_mode),
+        "failsafe" => f64::from(t.failsafe),
+        "failsafe_action" => f64::from(t.failsafe_action),
+        _ => expected_scalar(name, f, i, dt),
+    }
+}
+
+fn expected_scalar(name: &str, f: &LogFrame, i: usize, dt: f64) -> f64 {
+    let c = &f.commands[i];
+    let t = &c.telemetry;
     match name {
         "tick" => f.tick as f64,
         "time_s" => f.tick as f64 * dt,
@@ -179,6 +208,21 @@ fn expected(name: &str, f: &LogFrame, i: usize, dt: f64, slot: Vec3) -> f64 {
         "apf_capped" => f64::from(t.apf_capped),
         other => panic!("column {other} is not in this test's restatement of the log"),
     }
+}
+
+/// The code a name column's text names: `nav_mode` and `failsafe_action` are written as
+/// names; the table holds their code so that every column compares with the log as a
+/// number. A text that is no code's name fails the test.
+fn code_of(column: &str, text: &str) -> f64 {
+    let name: fn(u8) -> &'static str = match column {
+        "nav_mode" => nav_mode::name,
+        "failsafe_action" => failsafe::action_name,
+        other => panic!("column {other}: {text:?} is not a number"),
+    };
+    let code = (0..=u8::MAX)
+        .find(|c| name(*c) == text && text != "unknown")
+        .unwrap_or_else(|| panic!("column {column}: {text:?} names no code"));
+    f64::from(code)
 }
 
 /// Bit-exact equality, NaN included.
@@ -204,10 +248,8 @@ fn csv_table(path: &Path) -> Table {
                 path.display()
             );
             r.iter()
-                .map(|v| {
-                    v.parse::<f64>()
-                        .unwrap_or_else(|_| panic!("{v} is not a number"))
-                })
+                .zip(&columns)
+                .map(|(v, c)| v.parse::<f64>().unwrap_or_else(|_| code_of(c, v)))
                 .collect()
         })
         .collect();
@@ -301,13 +343,20 @@ mod pq {
 
     pub fn table(path: &Path) -> super::Table {
         let (columns, rows) = rows(path);
-        super::Table {
-            columns,
-            rows: rows
-                .into_iter()
-                .map(|r| r.into_iter().map(|(x, _)| x.expect("a number")).collect())
-                .collect(),
-        }
+        let rows = rows
+            .into_iter()
+            .map(|r| {
+                r.into_iter()
+                    .zip(&columns)
+                    .map(|(v, c)| match v {
+                        (Some(x), _) => x,
+                        (None, Some(text)) => super::code_of(c, &text),
+                        (None, None) => panic!("column {c}: a null"),
+                    })
+                    .collect()
+            })
+            .collect();
+        super::Table { columns, rows }
     }
 }
 
@@ -451,14 +500,29 @@ fn a_small_flight_exports_the_log_bit_for_bit_with_every_event() {
         let table = csv_table(&csv.flight);
         let nonzero = check_against_log(&table, log, &slot, 1, "csv");
         // Every column is checked against something that moves: a column of zeros
-        // compared with zeros would prove nothing. Only the count of capped repulsion
-        // terms stays zero: no drone comes within R_s here.
+        // compared with zeros would prove nothing. The count of capped repulsion terms
+        // stays zero (no drone comes within R_s here), and so do the navigation state
+        // of a flight on the truth (σ = 0, mode `truth` = 0, no failsafe), which
+        // `a_flight_on_sensors_exports_the_estimate_its_error_and_the_failsafe_state`
+        // sees move.
         let zero: Vec<&String> = table
             .columns
             .iter()
             .filter(|c| !nonzero.contains(c))
             .collect();
-        assert_eq!(zero, ["apf_capped"], "columns that never left zero");
+        assert_eq!(
+            zero,
+            [
+                "apf_capped",
+                "est_sigma_x_m",
+                "est_sigma_y_m",
+                "est_sigma_z_m",
+                "nav_mode",
+                "failsafe",
+                "failsafe_action"
+            ],
+            "columns that never left zero"
+        );
         assert!(
             table.columns.iter().any(|c| c == "w_hat_x_mps2"),
             "the observer flies"
@@ -503,6 +567,138 @@ fn a_small_flight_exports_the_log_bit_for_bit_with_every_event() {
                 meta.contains(&("swarmshow.dt_s".into(), "0.002".into())),
                 "{meta:?}"
             );
+        }
+        assert_no_partial(&dir);
+    });
+}
+
+/// The tiny scenario flying on its sensors with a plain 3-D fix, whose positioning
+/// failsafe wants RTK fixed: it fires 0.2 s after the start and holds every drone.
+fn tiny_on_sensors(ticks: u64) -> ValidScenario {
+    let toml = common::tiny_toml(ticks)
+        + "\n[navigation]\nmode = \"fix\"\n\n[failsafe.positioning]\n\
+           require = \"rtk_fixed\"\ngrace_s = 0.2\naction = \"hold\"\n";
+    swarmshow::config::Scenario::from_toml(&toml, "tiny on sensors").expect("valid scenario")
+}
+
+#[test]
+fn a_flight_on_sensors_exports_the_estimate_its_error_and_the_failsafe_state() {
+    let id = common::run_id("export-nav");
+    let dir = common::scratch(&id);
+    common::watchdog(&id, DEADLINE, move || {
+        let run = dir.join("run");
+        let s = tiny_on_sensors(400);
+        fly(&s, &run);
+        let data = RunData::load(&run).expect("the run analyses");
+        let log = &data.log;
+        let slot = |k: usize, i: usize| data.desired_position(k, i);
+        // The log itself: the drones flew on an estimate, and the failsafe held them.
+        let last = log.frames.last().expect("frames");
+        for (i, c) in last.commands.iter().enumerate() {
+            let t = &c.telemetry;
+            assert_eq!(t.nav_mode, nav_mode::FIX, "drone {i}");
+            assert_eq!(t.failsafe_action, failsafe::ACTION_HOLD, "drone {i}");
+            assert_ne!(t.failsafe & failsafe::POSITIONING, 0, "drone {i}");
+            assert!(t.nav_sigma_p.iter().all(|x| *x > 0.0), "drone {i}");
+        }
+
+        let csv =
+            export(&run, &opts(Format::Csv, &dir.join("n.csv")), &mut |_, _| {}).expect("csv");
+        let (header, text_rows) = read_csv(&csv.flight);
+        let col = |name: &str| {
+            header
+                .iter()
+                .position(|c| c == name)
+                .unwrap_or_else(|| panic!("no column {name}"))
+        };
+        // The names as names.
+        let actions: std::collections::BTreeSet<&str> = text_rows
+            .iter()
+            .map(|r| r[col("failsafe_action")].as_str())
+            .collect();
+        assert_eq!(
+            actions,
+            ["hold", "none"].into_iter().collect(),
+            "failsafe_action texts"
+        );
+        let modes: std::collections::BTreeSet<&str> = text_rows
+            .iter()
+            .map(|r| r[col("nav_mode")].as_str())
+            .collect();
+        assert!(
+            modes.contains("fix") && !modes.contains("truth"),
+            "{modes:?}"
+        );
+
+        let table = csv_table(&csv.flight);
+        let nonzero = check_against_log(&table, log, &slot, 1, "csv");
+        for c in [
+            "est_x_m",
+            "est_vz_mps",
+            "est_psi_rad",
+            "est_sigma_z_m",
+            "est_error_m",
+            "nav_mode",
+            "failsafe",
+            "failsafe_action",
+        ] {
+            assert!(nonzero.iter().any(|n| n == c), "{c} never left zero");
+        }
+        // est_error_m is the distance between the table's own estimate and truth
+        // columns, and on sensors it is a real error: not zero, not absurd.
+        let (ex, x) = (col("est_x_m"), col("x_m"));
+        let err = col("est_error_m");
+        let mut worst: f64 = 0.0;
+        for r in &table.rows {
+            let d: Vec<f64> = (0..3).map(|k| r[ex + k] - r[x + k]).collect();
+            let norm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            assert!(same(r[err], norm), "est_error_m {} ≠ {norm}", r[err]);
+            worst = worst.max(r[err]);
+        }
+        assert!(
+            worst > 1e-3 && worst < 50.0,
+            "worst estimate error {worst} m"
+        );
+        // A held drone's row says so with its bit.
+        let held = table
+            .rows
+            .iter()
+            .filter(|r| r[col("failsafe_action")] == f64::from(failsafe::ACTION_HOLD))
+            .count();
+        assert!(held > 0);
+        assert!(table.rows.iter().all(|r| {
+            r[col("failsafe_action")] != f64::from(failsafe::ACTION_HOLD)
+                || (r[col("failsafe")] as u8) & failsafe::POSITIONING != 0
+        }));
+
+        #[cfg(feature = "parquet")]
+        {
+            let p = export(
+                &run,
+                &opts(Format::Parquet, &dir.join("n.parquet")),
+                &mut |_, _| {},
+            )
+            .expect("parquet");
+            let schema = pq::schema(&p.flight);
+            for (name, ty) in [
+                ("nav_mode", "string"),
+                ("failsafe", "uint8"),
+                ("failsafe_action", "string"),
+                ("est_error_m", "float64"),
+            ] {
+                assert!(
+                    schema.contains(&(name.to_string(), ty.to_string())),
+                    "{name}: {schema:?}"
+                );
+            }
+            let (_, values) = pq::rows(&p.flight);
+            let k = col("failsafe_action");
+            assert!(
+                values
+                    .iter()
+                    .any(|r| r[k] == (None, Some("hold".to_string())))
+            );
+            check_against_log(&pq::table(&p.flight), log, &slot, 1, "parquet");
         }
         assert_no_partial(&dir);
     });

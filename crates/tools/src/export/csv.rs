@@ -87,6 +87,7 @@ impl FlightSink for CsvFlight {
                 Get::I32(g) => int(line, g(row)),
                 Get::Bool(g) => line.push(if g(row) { '1' } else { '0' }),
                 Get::U8(g) => int(line, g(row)),
+                Get::Str(g) => text(line, g(row)),
             }
         }
         line.push('\n');

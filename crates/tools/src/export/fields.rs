@@ -9,7 +9,7 @@
 //! key columns `tick`, `time_s` and `drone` are always written, first.
 
 use swarmshow_core::Vec3;
-use swarmshow_core::msg::{Command, StateVector};
+use swarmshow_core::msg::{Command, StateVector, failsafe, nav_mode};
 
 use super::ExportError;
 
@@ -26,6 +26,8 @@ pub enum Kind {
     Bool,
     /// 0–255 (Parquet INT32 annotated as unsigned 8-bit).
     U8,
+    /// A name (Parquet BYTE_ARRAY annotated as a UTF-8 string; the name itself in CSV).
+    Str,
 }
 
 impl Kind {
@@ -37,6 +39,7 @@ impl Kind {
             Kind::I32 => "int32",
             Kind::Bool => "bool",
             Kind::U8 => "uint8",
+            Kind::Str => "string",
         }
     }
 }
@@ -75,6 +78,8 @@ pub enum Get {
     Bool(fn(&Row) -> bool),
     /// A byte.
     U8(fn(&Row) -> u8),
+    /// A name from a fixed set (a code's name).
+    Str(fn(&Row) -> &'static str),
 }
 
 impl Get {
@@ -86,6 +91,7 @@ impl Get {
             Get::I32(_) => Kind::I32,
             Get::Bool(_) => Kind::Bool,
             Get::U8(_) => Kind::U8,
+            Get::Str(_) => Kind::Str,
         }
     }
 }
@@ -416,13 +422,84 @@ const LED: [Field; 3] = [
     led("led_b", |r| r.command.telemetry.led[2]),
 ];
 
+const EST_POSITION: [Field; 3] = triple!(
+    "est_position",
+    "m",
+    "Position estimate P̂ the drone flew on (its measured state with navigation.mode = truth)",
+    ["est_x_m", "est_y_m", "est_z_m"],
+    |r, k| r.command.telemetry.nav_p[k]
+);
+const EST_VELOCITY: [Field; 3] = triple!(
+    "est_velocity",
+    "m/s",
+    "Velocity estimate V̂ the drone flew on",
+    ["est_vx_mps", "est_vy_mps", "est_vz_mps"],
+    |r, k| r.command.telemetry.nav_v[k]
+);
+const EST_ATTITUDE: [Field; 3] = triple!(
+    "est_attitude",
+    "rad",
+    "Attitude estimate Θ̂ the drone flew on (φ roll, θ pitch, ψ yaw)",
+    ["est_phi_rad", "est_theta_rad", "est_psi_rad"],
+    |r, k| r.command.telemetry.nav_theta[k]
+);
+const EST_SIGMA: [Field; 3] = triple!(
+    "est_sigma",
+    "m",
+    "Standard deviation of the position estimate per axis (0 with navigation.mode = truth)",
+    ["est_sigma_x_m", "est_sigma_y_m", "est_sigma_z_m"],
+    |r, k| r.command.telemetry.nav_sigma_p[k]
+);
+
+/// |P̂ − P|: how far the position the drone flew on was from its true position, m.
+pub fn est_error(state: &StateVector, nav_p: &[f64; 3]) -> f64 {
+    let dx = nav_p[0] - state[0];
+    let dy = nav_p[1] - state[1];
+    let dz = nav_p[2] - state[2];
+    (dx * dx + dy * dy + dz * dz).sqrt()
+}
+
+const EST_ERROR: Field = f64c(
+    "est_error_m",
+    "est_error",
+    "m",
+    "Position estimate error ‖P̂ − P‖ against the true position",
+    |r| est_error(r.state, &r.command.telemetry.nav_p),
+);
+const NAV_STATE: [Field; 3] = [
+    Field {
+        name: "nav_mode",
+        group: "nav_mode",
+        unit: "",
+        meaning: "Positioning the drone flew on: truth, rtk_fixed, rtk_float, fix or no_fix",
+        needs: Needs::Always,
+        get: Get::Str(|r| nav_mode::name(r.command.telemetry.nav_mode)),
+    },
+    Field {
+        name: "failsafe",
+        group: "failsafe",
+        unit: "",
+        meaning: "Bits of the failsafes that have fired, latched: 1 positioning, 2 geofence, 4 no_shares",
+        needs: Needs::Always,
+        get: Get::U8(|r| r.command.telemetry.failsafe),
+    },
+    Field {
+        name: "failsafe_action",
+        group: "failsafe_action",
+        unit: "",
+        meaning: "What the drone does about them: none, continue, hold, land, return or landed",
+        needs: Needs::Always,
+        get: Get::Str(|r| failsafe::action_name(r.command.telemetry.failsafe_action)),
+    },
+];
+
 /// Every column, in table order.
 pub static FIELDS: &[Field] = &concat_fields();
 
-const N_FIELDS: usize = 61;
+const N_FIELDS: usize = 77;
 
 const fn concat_fields() -> [Field; N_FIELDS] {
-    let parts: [&[Field]; 22] = [
+    let parts: [&[Field]; 28] = [
         &KEY,
         &[ALIVE],
         &POSITION,
@@ -445,6 +522,12 @@ const fn concat_fields() -> [Field; N_FIELDS] {
         &V_ERR,
         &COUNTS,
         &LED,
+        &EST_POSITION,
+        &EST_VELOCITY,
+        &EST_ATTITUDE,
+        &EST_SIGMA,
+        &[EST_ERROR],
+        &NAV_STATE,
     ];
     let mut out = [ALIVE; N_FIELDS];
     let (mut n, mut p) = (0, 0);
@@ -611,6 +694,31 @@ mod tests {
     }
 
     #[test]
+    fn codes_out_of_range_read_as_unknown_names() {
+        let state = [0.0; 12];
+        let mut c = Command::default();
+        c.telemetry.nav_mode = 200;
+        c.telemetry.failsafe_action = 99;
+        let row = Row {
+            tick: 0,
+            time_s: 0.0,
+            drone: 0,
+            state: &state,
+            command: &c,
+            alive: true,
+            disturbance: &[0.0; 3],
+            reference: Vec3::new(0.0, 0.0, 0.0),
+        };
+        for name in ["nav_mode", "failsafe_action"] {
+            let get = FIELDS.iter().find(|f| f.name == name).map(|f| f.get);
+            assert!(
+                matches!(get, Some(Get::Str(g)) if g(&row) == "unknown"),
+                "{name}"
+            );
+        }
+    }
+
+    #[test]
     fn the_default_selection_is_every_column_the_run_has() {
         assert_eq!(select(None, ALL).expect("all").len(), FIELDS.len());
         let plain = names(&select(None, PLAIN).expect("plain"));
@@ -676,6 +784,13 @@ mod tests {
         t.w_hat = [10.0, 11.0, 12.0];
         t.led = [1, 2, 3, 0];
         t.neighbours_used = 4;
+        t.nav_p = [100.0 + 3.0, 101.0 - 4.0, 102.0];
+        t.nav_v = [30.0, 31.0, 32.0];
+        t.nav_theta = [0.4, 0.5, 0.6];
+        t.nav_sigma_p = [0.01, 0.02, 0.03];
+        t.nav_mode = nav_mode::RTK_FLOAT;
+        t.failsafe = failsafe::POSITIONING | failsafe::NO_SHARES;
+        t.failsafe_action = failsafe::ACTION_HOLD;
         let row = Row {
             tick: 42,
             time_s: 0.084,
@@ -703,6 +818,21 @@ mod tests {
         assert_eq!(f64_of("d_hat_psi_radps2"), 9.0);
         assert_eq!(f64_of("w_hat_x_mps2"), 10.0);
         assert_eq!(f64_of("time_s"), 0.084);
+        assert_eq!(f64_of("est_x_m"), 103.0);
+        assert_eq!(f64_of("est_z_m"), 102.0);
+        assert_eq!(f64_of("est_vy_mps"), 31.0);
+        assert_eq!(f64_of("est_psi_rad"), 0.6);
+        assert_eq!(f64_of("est_sigma_y_m"), 0.02);
+        // (3, −4, 0) off the true position.
+        assert_eq!(f64_of("est_error_m"), 5.0);
+        let str_of = |name: &str| match FIELDS.iter().find(|f| f.name == name).map(|f| f.get) {
+            Some(Get::Str(g)) => g(&row),
+            other => panic!("{name}: {other:?}"),
+        };
+        assert_eq!(str_of("nav_mode"), "rtk_float");
+        assert_eq!(str_of("failsafe_action"), "hold");
+        let bits = FIELDS.iter().find(|f| f.name == "failsafe").map(|f| f.get);
+        assert!(matches!(bits, Some(Get::U8(g)) if g(&row) == 5));
         let led_g = FIELDS.iter().find(|f| f.name == "led_g").map(|f| f.get);
         assert!(matches!(led_g, Some(Get::U8(g)) if g(&row) == 2));
         let n = FIELDS

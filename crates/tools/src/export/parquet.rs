@@ -2,7 +2,7 @@
 //! (no Arrow): the flight table buffered column by column and written one row group
 //! of [`ROW_GROUP_ROWS`] rows at a time, Snappy-compressed. Floats are DOUBLE, the
 //! tick INT64, ids and counts INT32, LED channels INT32 annotated as unsigned 8-bit,
-//! liveness BOOLEAN, texts UTF-8 strings; an event without a drone has a null there.
+//! liveness BOOLEAN, texts and names (`nav_mode`, `failsafe_action`) UTF-8 strings; an event without a drone has a null there.
 //! The file's key-value metadata carries the run's provenance ([`Meta`]).
 
 use std::path::{Path, PathBuf};
@@ -69,6 +69,12 @@ fn flight_column(f: &Field) -> TypePtr {
             Some(LogicalType::integer(8, false)),
             false,
         ),
+        Kind::Str => column(
+            f.name,
+            Physical::BYTE_ARRAY,
+            Some(LogicalType::String),
+            false,
+        ),
     }
 }
 
@@ -101,15 +107,15 @@ pub fn events_schema() -> TypePtr {
     )
 }
 
-/// Snappy everywhere; dictionary encoding only for the integer columns (ticks, ids,
-/// counts, colours repeat; measured floats almost never do, and trying a dictionary
+/// Snappy everywhere; dictionary encoding only for the integer and name columns (ticks,
+/// ids, counts, colours, modes repeat; measured floats almost never do, and trying a dictionary
 /// on them costs time for nothing).
 fn properties(fields: &[&Field]) -> Arc<WriterProperties> {
     let mut b = WriterProperties::builder()
         .set_compression(Compression::SNAPPY)
         .set_dictionary_enabled(false);
     for f in fields {
-        if matches!(f.kind(), Kind::I64 | Kind::I32 | Kind::U8) {
+        if matches!(f.kind(), Kind::I64 | Kind::I32 | Kind::U8 | Kind::Str) {
             b = b.set_column_dictionary_enabled(ColumnPath::from(f.name), true);
         }
     }
@@ -149,6 +155,7 @@ enum Buffer {
     I64(Vec<i64>),
     I32(Vec<i32>),
     Bool(Vec<bool>),
+    Str(Vec<ByteArray>),
 }
 
 impl Buffer {
@@ -158,6 +165,7 @@ impl Buffer {
             Kind::I64 => Buffer::I64(Vec::with_capacity(ROW_GROUP_ROWS)),
             Kind::I32 | Kind::U8 => Buffer::I32(Vec::with_capacity(ROW_GROUP_ROWS)),
             Kind::Bool => Buffer::Bool(Vec::with_capacity(ROW_GROUP_ROWS)),
+            Kind::Str => Buffer::Str(Vec::with_capacity(ROW_GROUP_ROWS)),
         }
     }
 }
@@ -215,6 +223,10 @@ impl ParquetFlight {
                     .typed::<BoolType>()
                     .write_batch(v, None, None)
                     .map(|_| v.clear()),
+                Buffer::Str(v) => col
+                    .typed::<ByteArrayType>()
+                    .write_batch(v, None, None)
+                    .map(|_| v.clear()),
             }
             .map_err(failed(&path))?;
             col.close().map_err(failed(&path))?;
@@ -234,6 +246,7 @@ impl FlightSink for ParquetFlight {
                 (Get::I32(g), Buffer::I32(v)) => v.push(g(row)),
                 (Get::U8(g), Buffer::I32(v)) => v.push(i32::from(g(row))),
                 (Get::Bool(g), Buffer::Bool(v)) => v.push(g(row)),
+                (Get::Str(g), Buffer::Str(v)) => v.push(ByteArray::from(g(row).as_bytes())),
                 // Buffer::of made each buffer for its field's kind.
                 _ => unreachable!("buffer of another kind than its column"),
             }
