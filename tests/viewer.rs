@@ -29,6 +29,7 @@ use std::time::{Duration, Instant};
 use common::{TempDir, repo};
 use serde_json::{Value, json};
 use swarmshow::faults::Fault;
+use swarmshow::msg::failsafe;
 use swarmshow::run::run_in_process;
 use swarmshow::show::check::ShowFrames;
 use swarmshow::show::fly::load_scenario;
@@ -576,6 +577,170 @@ fn the_page_plays_in_headless_chromium() {
         std::fs::rename(&tmp_png, &out).expect("rename png");
         println!("screenshot written to {}", out.display());
     }
+}
+
+/// The tiny scenario flying on a plain 3-D fix whose positioning failsafe wants RTK
+/// fixed: it fires 0.2 s into the flight and every drone holds from then on.
+fn tiny_in_failsafe(dir: &Path) -> swarmshow::log::RunLog {
+    let toml = common::tiny_toml(500)
+        + "\n[navigation]\nmode = \"fix\"\n\n[failsafe.positioning]\n\
+           require = \"rtk_fixed\"\ngrace_s = 0.2\naction = \"hold\"\n";
+    let s = swarmshow::config::Scenario::from_toml(&toml, "tiny in failsafe").expect("valid");
+    run_in_process(&s, None, Layout::Sequential, dir, false).expect("flight");
+    swarmshow::log::RunLog::read_run(dir).expect("log")
+}
+
+/// Pixels of the failsafe ring's colour within `r` px of (x, y).
+fn ring_pixels(w: u32, h: u32, rgba: &[u8], x: f64, y: f64, r: f64) -> usize {
+    let mut count = 0;
+    let (x0, x1) = ((x - r).max(0.0) as u32, ((x + r) as u32).min(w - 1));
+    let (y0, y1) = ((y - r).max(0.0) as u32, ((y + r) as u32).min(h - 1));
+    for py in y0..=y1 {
+        for px in x0..=x1 {
+            let o = 4 * (py as usize * w as usize + px as usize);
+            let (cr, cg, cb) = (rgba[o], rgba[o + 1], rgba[o + 2]);
+            if cr > 180 && cb > 180 && cg < 130 {
+                count += 1;
+            }
+        }
+    }
+    count
+}
+
+#[test]
+fn drones_in_failsafe_are_marked_in_the_scene_and_the_page() {
+    let tmp = TempDir::new("view-failsafe");
+    let log = tiny_in_failsafe(&tmp.0);
+    let scene = scene_of(&tmp.0, 10.0, Workers::Here).expect("scene");
+    assert_eq!(scene.kind, SceneKind::Run);
+    let n = scene.drones();
+    // Each viewer frame's actions are the telemetry of the recorded frame it shows.
+    let dt = log.header.dt;
+    let mut held_frames = 0;
+    for (k, &t) in scene.times.iter().enumerate() {
+        let j = log
+            .frames
+            .iter()
+            .rposition(|f| f.tick as f64 * dt <= t + 1e-12)
+            .expect("a recorded frame");
+        let want: Vec<u8> = log.frames[j]
+            .commands
+            .iter()
+            .map(|c| c.telemetry.failsafe_action)
+            .collect();
+        let got = scene.failsafe_at(k);
+        assert_eq!(got, want, "frame {k} (t = {t} s)");
+        if got.iter().all(|&a| a == failsafe::ACTION_HOLD) {
+            held_frames += 1;
+        }
+    }
+    assert_eq!(scene.failsafe_at(0), vec![failsafe::ACTION_NONE; n]);
+    assert!(
+        held_frames >= 3,
+        "every drone holds in {held_frames} frames"
+    );
+    // Only changes are kept: one per drone here (none → hold).
+    assert_eq!(scene.failsafe.len(), n, "{:?}", scene.failsafe);
+    assert!(scene.failsafe.iter().all(|c| c.2 == failsafe::ACTION_HOLD));
+    assert!(swarmshow::view::scene::failsafe_marks(
+        failsafe::ACTION_HOLD
+    ));
+    assert!(!swarmshow::view::scene::failsafe_marks(
+        failsafe::ACTION_CONTINUE
+    ));
+    let d = decoded(&scene);
+    assert_round_trip(&scene, &d);
+    assert_eq!(d.failsafe, scene.failsafe);
+    assert_eq!(d.header["failsafe_actions"][2], json!("hold"));
+
+    if let Some(why) = no_browser() {
+        println!("browser test not run: {why}");
+        return;
+    }
+    let page_path = tmp.0.join("failsafe.html");
+    page::write(&scene, &page_path).expect("write");
+    let b = Browser::start("view-failsafe", Duration::from_secs(300)).expect("browser");
+    b.open(&page_path).expect("page loads");
+    let info = b.js("return swarmView.info()").expect("info");
+    assert_eq!(info["failsafe"], json!(scene.failsafe.len()));
+    let last = scene.times.len() - 1;
+    let hold_k = (0..scene.times.len())
+        .find(|&k| {
+            scene
+                .failsafe_at(k)
+                .iter()
+                .all(|&a| a == failsafe::ACTION_HOLD)
+        })
+        .expect("a frame where every drone holds");
+    for i in 0..n {
+        let name = b
+            .js(&format!("return swarmView.failsafe({i}, {last})"))
+            .expect("failsafe");
+        assert_eq!(name, json!("hold"), "drone {i}");
+        let before = b
+            .js(&format!("return swarmView.failsafe({i}, 0)"))
+            .expect("failsafe");
+        assert_eq!(before, json!("none"), "drone {i} at frame 0");
+    }
+    // Screen position of drone 0, the ring's pixels around it, the texts, at time t.
+    let look = |t: f64| -> (Value, usize, Value) {
+        let out = b
+            .js(&format!(
+                "swarmView.seek({t}); swarmView.select(0); swarmView.seek({t}); \
+                 return {{p: swarmView.project(0), marked: swarmView.failsafeMarked(), \
+                 selected: swarmView.selectedText(), status: swarmView.statusText()}};"
+            ))
+            .expect("look");
+        b.js_async("const done = arguments[arguments.length - 1]; requestAnimationFrame(() => requestAnimationFrame(() => done(true)));")
+            .expect("frames");
+        let shot = b.screenshot().expect("screenshot");
+        let (w, h, rgba) = pixels(&shot);
+        let p = &out["p"];
+        let (x, y, r) = (
+            p["x"].as_f64().expect("x"),
+            p["y"].as_f64().expect("y"),
+            p["radiusPx"].as_f64().expect("radius"),
+        );
+        assert!(p["visible"] == json!(true) && x > 0.0 && y > 0.0, "{p}");
+        let ring = ring_pixels(w, h, &rgba, x, y, 2.5 * r + 4.0);
+        (out, ring, json!([x, y, r]))
+    };
+    let (now, ring, at) = look(scene.times[last]);
+    assert_eq!(
+        now["marked"],
+        json!((0..n).collect::<Vec<_>>()),
+        "marked at the end"
+    );
+    let selected = now["selected"].as_str().unwrap_or_default();
+    assert!(selected.contains("failsafe: hold"), "{selected:?}");
+    let status = now["status"].as_str().unwrap_or_default();
+    assert!(
+        status.contains(&format!("failsafe: hold {n}")),
+        "{status:?}"
+    );
+    assert!(ring >= 10, "{ring} ring pixels around drone 0 at {at}");
+    println!("failsafe ring: {ring} pixels around drone 0 at {at} (frame {hold_k} on holds)");
+    // Before the failsafe fired: no mark, no ring, no failsafe in the texts.
+    let (then, ring0, at0) = look(0.0);
+    assert_eq!(then["marked"], json!([]));
+    assert!(
+        !then["selected"]
+            .as_str()
+            .unwrap_or_default()
+            .contains("failsafe")
+    );
+    assert_eq!(
+        ring0, 0,
+        "ring pixels around drone 0 at {at0} before any failsafe"
+    );
+    let errors: Vec<Value> = b
+        .console()
+        .expect("console")
+        .into_iter()
+        .filter(|e| e["level"] == json!("SEVERE"))
+        .collect();
+    assert!(errors.is_empty(), "console errors: {errors:?}");
+    assert!(b.js("return swarmView.error").expect("error").is_null());
 }
 
 /// The benchmark show for the frame-rate measurement: home grid → grid at 30 m → the

@@ -19,8 +19,12 @@
   const EVENT_COLOURS = {
     fault: "#ff9d2e", drone_lost: "#ff4040", spare_takeover: "#5fe07a",
     graph_change: "#8a96aa", drone_proximity: "#ff4fd8", obstacle_proximity: "#ff4fd8",
-    perception_truncated: "#8a96aa",
+    perception_truncated: "#8a96aa", failsafe: "#ff3dff",
   };
+  // Failsafe actions (msg::failsafe::ACTION_*) the page marks with a ring: hold, land,
+  // return, landed (`continue` is reported and flies on). The ring's colour.
+  const FAILSAFE_MARKED = new Set([2, 3, 4, 5]);
+  const FAILSAFE_RGB = [1.0, 0.24, 1.0];
 
   // ---------------------------------------------------------------- data
   function fromBase64(text) {
@@ -271,7 +275,7 @@
       obst: lineSet(gl, lp, gl.LINES), obstFill: lineSet(gl, lp, gl.TRIANGLES),
       leader: lineSet(gl, lp, gl.LINE_STRIP), homes: lineSet(gl, lp, gl.LINES),
       pairs: lineSet(gl, lp, gl.LINES), drift: lineSet(gl, lp, gl.LINES),
-      sel: lineSet(gl, lp, gl.LINES),
+      sel: lineSet(gl, lp, gl.LINES), fs: lineSet(gl, lp, gl.LINES),
     };
     {
       const v = [];
@@ -344,6 +348,24 @@
     }
     const lostAt = H.lost_s.map((x) => (x === null ? Infinity : x));
 
+    // Failsafe actions per drone at a frame, replayed from the header's changes
+    // ([frame, drone, action], frame order); entries outside the scene are ignored.
+    const fsChanges = (Array.isArray(H.failsafe) ? H.failsafe : []).filter((c) =>
+      Array.isArray(c) && c.length === 3 && c[0] >= 0 && c[0] < D.frames && c[1] >= 0 && c[1] < n);
+    const fsNames = Array.isArray(H.failsafe_actions) ? H.failsafe_actions : [];
+    const fsName = (a) => fsNames[a] || `action ${a}`;
+    const fsNow = new Uint8Array(n);
+    let fsFrame = -1, fsNext = 0;
+    function failsafeAt(k) {
+      if (k < fsFrame) { fsNow.fill(0); fsNext = 0; }
+      while (fsNext < fsChanges.length && fsChanges[fsNext][0] <= k) {
+        const c = fsChanges[fsNext++];
+        fsNow[c[1]] = c[2];
+      }
+      fsFrame = k;
+      return fsNow;
+    }
+
     function camera() {
       const dpr = window.devicePixelRatio || 1;
       const w = Math.max(1, Math.round(canvas.clientWidth * dpr)), h = Math.max(1, Math.round(canvas.clientHeight * dpr));
@@ -394,6 +416,7 @@
           gl.bindBuffer(gl.ARRAY_BUFFER, B.g0); gl.bufferSubData(gl.ARRAY_BUFFER, 0, interG);
           gl.bindBuffer(gl.ARRAY_BUFFER, B.g1); gl.bufferSubData(gl.ARRAY_BUFFER, 0, interGB);
         }
+        failsafeAt(k);
         lastFrame = k;
         frameChanged(k);
       }
@@ -428,6 +451,25 @@
           sv.push(p[0], p[1], 0, 0.6, 0.6, 0.6, 0.8, p[0], p[1], p[2], 0.6, 0.6, 0.6, 0.8);
         }
         sets.sel.set(new Float32Array(sv));
+        // A ring facing the camera around each drone a failsafe holds, lands, returns or
+        // has landed: two circles, so the ring is visible on every screen.
+        const fv = [];
+        if (fsChanges.length) {
+          const cy = Math.cos(S.yaw), sy = Math.sin(S.yaw), cp = Math.cos(S.pitch), sp = Math.sin(S.pitch);
+          const right = [-sy, cy, 0], up = [-sp * cy, -sp * sy, cp], c = [...FAILSAFE_RGB, 1];
+          for (let i = 0; i < n; i++) {
+            if (!FAILSAFE_MARKED.has(fsNow[i])) continue;
+            const p = lerpAt(D.pos, k, k1, alpha, i);
+            for (const r of [radius * 1.6, radius * 1.75]) {
+              for (let s = 0; s < 20; s++) {
+                const a0 = (2 * Math.PI * s) / 20, a1 = (2 * Math.PI * (s + 1)) / 20;
+                const q = (a) => [0, 1, 2].map((j) => p[j] + r * (Math.cos(a) * right[j] + Math.sin(a) * up[j]));
+                fv.push(...q(a0), ...c, ...q(a1), ...c);
+              }
+            }
+          }
+        }
+        sets.fs.set(new Float32Array(fv));
       }
       gl.viewport(0, 0, S.w, S.h);
       gl.clearColor(0.043, 0.059, 0.09, 1);
@@ -453,6 +495,7 @@
       gl.drawArrays(gl.POINTS, 0, n);
       drawLines(sets.pairs, false);
       drawLines(sets.sel, true);
+      drawLines(sets.fs, false);
       if (D.ghost && S.ghosts) {
         gl.enable(gl.BLEND);
         gl.depthMask(false);
@@ -482,6 +525,7 @@
     const legend = [];
     legend.push(...CHECKS.map((c) => `<div><span style="background:rgb(${c[1].map((x) => Math.round(x * 255)).join(",")})"></span>${c[2]}</div>`));
     if (D.ghost) legend.push(`<div><span style="background:none;border:2px solid #d8e6ff"></span>${H.kind === "run" ? "slot" : "designed"}</div>`);
+    if (fsChanges.length) legend.push(`<div><span style="background:none;border:2px solid rgb(${FAILSAFE_RGB.map((x) => Math.round(x * 255)).join(",")})"></span>failsafe (hold, land, return, landed)</div>`);
     $("legend").innerHTML = legend.join("");
     const kindWord = { designed: "designed show", flown: "flown show", run: "run" }[H.kind];
     $("title").textContent = `${H.name} — ${kindWord}, ${n} drones, ${D.frames} frames at ${H.fps} fps`;
@@ -530,6 +574,10 @@
       if (nf) parts.push(`${nf} drone(s) breaking a check`);
       if (np) parts.push(`${np} close pair(s)`);
       if (lost) parts.push(`${lost} lost`);
+      const inFs = {};
+      for (let i = 0; i < n; i++) if (FAILSAFE_MARKED.has(fsNow[i])) inFs[fsName(fsNow[i])] = (inFs[fsName(fsNow[i])] || 0) + 1;
+      const fsParts = Object.entries(inFs).map(([a, c]) => `${a} ${c}`);
+      if (fsParts.length) parts.push(`failsafe: ${fsParts.join(", ")}`);
       $("status").textContent = parts.join(", ");
       $("formation").textContent = entryAt(S.t);
       showSelected(k);
@@ -546,6 +594,7 @@
         if (D.flagDrone[j] === i) s += "\nbreaks: " + CHECKS.filter((c) => D.flagBits[j] & c[0]).map((c) => c[2]).join(", ");
       }
       if (S.t >= lostAt[i]) s += `\nlost at ${lostAt[i].toFixed(2)} s`;
+      if (fsNow[i] !== 0) s += `\nfailsafe: ${fsName(fsNow[i])}`;
       $("selected").textContent = s;
     }
     function select(i) {
@@ -816,7 +865,18 @@
         name: H.name, kind: H.kind, drones: n, frames: D.frames, fps: H.fps, duration,
         quantiser: Q, violations: H.violations.length, events: H.events.length,
         flags: D.flagDrone.length, pairs: D.pairIJ.length / 2, ghosts: !!D.ghost,
+        failsafe: fsChanges.length,
       }),
+      // The failsafe action's name of drone i at frame k ("none" without one).
+      failsafe: (i, k) => {
+        let a = 0;
+        for (const c of fsChanges) { if (c[0] > k) break; if (c[1] === i) a = c[2]; }
+        return fsName(a);
+      },
+      // Drones the page marks as in failsafe now, and the text of the selection.
+      failsafeMarked: () => [...fsNow].flatMap((a, i) => (FAILSAFE_MARKED.has(a) ? [i] : [])),
+      selectedText: () => $("selected").textContent,
+      statusText: () => $("status").textContent,
       seek, project, select, setToggle,
       frameAt, frameTime: (k) => D.times[k],
       sample: (i, k) => ({

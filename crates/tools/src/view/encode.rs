@@ -8,7 +8,7 @@
 //! |---|---|
 //! | 8 | magic `SWVIEW1\0` |
 //! | 4 | u32: length L of the header |
-//! | L | header, JSON: names, times, quantiser, world, events, violations, charts, and the offset and length of every section |
+//! | L | header, JSON: names, times, quantiser, world, events, violations, charts, failsafe changes, and the offset and length of every section |
 //! | … | sections, each starting on a 4-byte boundary |
 //!
 //! Sections:
@@ -29,6 +29,11 @@
 //! - `pair_index` (u32 × frames + 1), `pair_ij` (u32 pairs): the close pairs of each
 //!   frame the same way.
 //!
+//! The header's `failsafe` is the scene's failsafe changes as `[frame, drone, action]`
+//! triples (`msg::failsafe::ACTION_*` codes), frame order, and `failsafe_actions` the
+//! names of the codes: a drone's action changes a few times in a flight at most, so
+//! the changes are smaller than any per-frame section.
+//!
 //! The blob is compressed with raw deflate (RFC 1951), which every current browser
 //! inflates natively (`DecompressionStream("deflate-raw")`), so the page needs no
 //! library and no network.
@@ -36,6 +41,8 @@
 use std::io::{Read, Write};
 
 use serde_json::{Value, json};
+
+use swarmshow_core::msg::failsafe as fs;
 
 use super::ViewError;
 use super::scene::Scene;
@@ -278,6 +285,8 @@ pub fn blob(scene: &Scene) -> Result<(Vec<u8>, Quantiser), ViewError> {
         "events": scene.events,
         "violations": scene.violations,
         "limits": scene.limits,
+        "failsafe": scene.failsafe.iter().map(|&(k, i, a)| [k, i, u32::from(a)]).collect::<Vec<_>>(),
+        "failsafe_actions": (0..=fs::ACTION_LANDED).map(fs::action_name).collect::<Vec<_>>(),
         "charts": {
             "altitude_max_m": series(&c.altitude_max_m),
             "speed_xy_max_mps": series(&c.speed_xy_max_mps),
@@ -397,6 +406,43 @@ pub struct Decoded {
     pub ghosts: Option<Vec<Vec<[f64; 3]>>>,
     /// Colours per frame and drone.
     pub colours: Vec<Vec<[u8; 3]>>,
+    /// The failsafe changes (frame, drone, action), as [`Scene::failsafe`].
+    pub failsafe: Vec<(u32, u32, u8)>,
+}
+
+/// The header's failsafe changes, each checked against the scene's size (absent: none).
+fn decode_failsafe(
+    v: &Value,
+    frames: usize,
+    drones: usize,
+) -> Result<Vec<(u32, u32, u8)>, ViewError> {
+    let bad = |m: String| ViewError::Decode(format!("failsafe: {m}"));
+    let Some(list) = v.as_array() else {
+        return if v.is_null() {
+            Ok(Vec::new())
+        } else {
+            Err(bad("not a list".into()))
+        };
+    };
+    list.iter()
+        .map(|e| {
+            let t = e
+                .as_array()
+                .filter(|t| t.len() == 3)
+                .ok_or_else(|| bad(format!("{e} is not [frame, drone, action]")))?;
+            let n = |j: usize| {
+                t[j].as_u64()
+                    .ok_or_else(|| bad(format!("{e}: not a number")))
+            };
+            let (k, i, a) = (n(0)?, n(1)?, n(2)?);
+            if k as usize >= frames || i as usize >= drones || a > u64::from(u8::MAX) {
+                return Err(bad(format!(
+                    "{e} is outside {frames} frames of {drones} drones"
+                )));
+            }
+            Ok((k as u32, i as u32, a as u8))
+        })
+        .collect()
 }
 
 /// Read an inflated blob back (what the page does, in Rust).
@@ -459,6 +505,7 @@ pub fn decode(blob: &[u8]) -> Result<Decoded, ViewError> {
     .into_iter()
     .map(|f| f.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
     .collect();
+    let failsafe = decode_failsafe(&header["failsafe"], frames, drones)?;
     Ok(Decoded {
         header,
         drones,
@@ -467,6 +514,7 @@ pub fn decode(blob: &[u8]) -> Result<Decoded, ViewError> {
         positions,
         ghosts,
         colours,
+        failsafe,
     })
 }
 
@@ -509,6 +557,31 @@ mod tests {
                     assert!((x - p[c] as f64).abs() <= q.step[c] / 2.0 + 1e-9);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn bad_failsafe_changes_are_refused_not_panicked_on() {
+        let ok = serde_json::json!([[0, 1, 2], [3, 0, 5]]);
+        assert_eq!(
+            decode_failsafe(&ok, 4, 2).expect("valid"),
+            [(0, 1, 2), (3, 0, 5)]
+        );
+        assert!(
+            decode_failsafe(&Value::Null, 4, 2)
+                .expect("absent")
+                .is_empty()
+        );
+        for bad in [
+            serde_json::json!([[4, 0, 2]]),
+            serde_json::json!([[0, 2, 2]]),
+            serde_json::json!([[0, 0, 256]]),
+            serde_json::json!([[0, 0]]),
+            serde_json::json!([[0, -1, 2]]),
+            serde_json::json!("hold"),
+        ] {
+            let e = decode_failsafe(&bad, 4, 2).expect_err("refused");
+            assert!(e.to_string().contains("failsafe"), "{e}");
         }
     }
 

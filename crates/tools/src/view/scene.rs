@@ -1,8 +1,9 @@
 //! What the viewer shows, sampled at the viewer's frame rate: every drone's position
 //! and LED colour per frame, the designed positions (ghosts: a show's design, a run's
 //! formation slots P_0(t) − offset_i), the checks each drone breaks at each frame, the
-//! close pairs, the chart series, the events, the violations of the safety check, and
-//! the static world (home grid, obstacles, airspace box, leader path).
+//! close pairs, the failsafe action of each drone (runs and flown shows: what its
+//! telemetry reported, as changes), the chart series, the events, the violations of the
+//! safety check, and the static world (home grid, obstacles, airspace box, leader path).
 //!
 //! Three sources give a scene: a designed show (a storyboard or a Skybrush zip), the run
 //! directory of a flown show ([`FlownShow`]), and the run directory of any other
@@ -22,6 +23,7 @@ use swarmshow_runtime::files::PlanFile;
 
 use swarmshow_core::Vec3;
 use swarmshow_core::geometry::{Airspace, Cylinder};
+use swarmshow_core::msg::failsafe as fs;
 use swarmshow_core::show::check::{
     self, Kinematics, LIMIT_TOLERANCE, Limits, ShowFrames, Violation,
 };
@@ -29,7 +31,7 @@ use swarmshow_core::show::{Entry, Show};
 use swarmshow_core::spatial::SpatialGrid;
 use swarmshow_core::workers::Workers;
 use swarmshow_runtime::config::Scenario;
-use swarmshow_runtime::log::{EventKind, RunLog};
+use swarmshow_runtime::log::{Entry as LogEntry, EventKind, LogReader, RunLog};
 use swarmshow_runtime::show::flown::{FIRMWARE_DRIFT_LIMIT_M, FlownShow};
 
 use super::ViewError;
@@ -161,6 +163,10 @@ pub struct Scene {
     pub flags: Vec<(u32, u32, u8)>,
     /// (frame, i, j) of every close pair, frame order, i < j.
     pub pairs: Vec<(u32, u32, u32)>,
+    /// (frame, drone, action) wherever a drone's failsafe action
+    /// (`msg::failsafe::ACTION_*`) differs from the frame before (frame 0: from
+    /// `ACTION_NONE`), frame order, then drone order. Empty for a designed show.
+    pub failsafe: Vec<(u32, u32, u8)>,
     /// Limits drawn on the charts.
     pub limits: ChartLimits,
     /// Swarm-wide chart series.
@@ -205,6 +211,89 @@ struct Builder {
     grid: SpatialGrid,
     points: Vec<Vec3>,
     pairs: Vec<(u32, u32, f64)>,
+    /// Each drone's failsafe action of the last frame pushed.
+    actions: Vec<u8>,
+}
+
+/// The failsafe action of every drone at each recorded log frame, kept as its changes
+/// (a drone's action changes a few times in a flight at most), replayed in frame order.
+struct ActionTrack {
+    /// (recorded frame, drone, action), frame order.
+    changes: Vec<(usize, u32, u8)>,
+    /// Actions at the current frame.
+    now: Vec<u8>,
+    /// Next change to apply.
+    next: usize,
+    /// Recorded frames seen.
+    frames: usize,
+}
+
+impl ActionTrack {
+    fn new(n: usize) -> Self {
+        Self {
+            changes: Vec::new(),
+            now: vec![fs::ACTION_NONE; n],
+            next: 0,
+            frames: 0,
+        }
+    }
+
+    /// Append the next recorded frame's actions.
+    fn record(&mut self, actions: impl Iterator<Item = u8>) {
+        for (i, (a, last)) in actions.zip(&mut self.now).enumerate() {
+            if a != *last {
+                self.changes.push((self.frames, i as u32, a));
+                *last = a;
+            }
+        }
+        self.frames += 1;
+    }
+
+    /// The actions at recorded frame `k`; `k` must not decrease between calls after
+    /// [`Self::rewind`].
+    fn at(&mut self, k: usize) -> &[u8] {
+        while let Some(&(f, i, a)) = self.changes.get(self.next) {
+            if f > k {
+                break;
+            }
+            if let Some(x) = self.now.get_mut(i as usize) {
+                *x = a;
+            }
+            self.next += 1;
+        }
+        &self.now
+    }
+
+    /// Back to before the first frame, for replaying.
+    fn rewind(&mut self) {
+        self.now.fill(fs::ACTION_NONE);
+        self.next = 0;
+    }
+
+    /// The failsafe actions of a run directory's log, read one record at a time (a
+    /// flown show keeps no telemetry).
+    fn of_run(dir: &Path, n: usize) -> Result<Self, ViewError> {
+        let mut reader = LogReader::open_run(dir)?;
+        let mut track = Self::new(n);
+        loop {
+            match reader.next_entry()? {
+                LogEntry::Frame(f) => {
+                    if f.commands.len() != n {
+                        return Err(ViewError::Input(format!(
+                            "{}: frame of tick {} is not {n} drones",
+                            dir.join("log.bin").display(),
+                            f.tick
+                        )));
+                    }
+                    track.record(f.commands.iter().map(|c| c.telemetry.failsafe_action));
+                }
+                LogEntry::Event(_) => {}
+                LogEntry::End { .. } => break,
+            }
+        }
+        track.rewind();
+        Ok(track)
+    }
 }
 
 /// Frame times at `fps` up to `end_s`, s (whole milliseconds).
@@ -255,6 +344,7 @@ impl Builder {
                 violations: Vec::new(),
                 flags: Vec::new(),
                 pairs: Vec::new(),
+                failsafe: Vec::new(),
                 limits: ChartLimits::default(),
                 charts: Charts::default(),
                 fps,
@@ -263,6 +353,18 @@ impl Builder {
             grid: SpatialGrid::new(),
             points: Vec::with_capacity(n),
             pairs: Vec::new(),
+            actions: vec![fs::ACTION_NONE; n],
+        }
+    }
+
+    /// The failsafe actions of the frame just pushed: the changes are kept.
+    fn failsafe(&mut self, actions: &[u8]) {
+        let frame = self.scene.times.len().saturating_sub(1) as u32;
+        for (i, (&a, last)) in actions.iter().zip(&mut self.actions).enumerate() {
+            if a != *last {
+                self.scene.failsafe.push((frame, i as u32, a));
+                *last = a;
+            }
         }
     }
 
@@ -451,6 +553,15 @@ impl Scene {
             fps,
             FrameLimits::of_show(&limits),
         );
+        let mut track = ActionTrack::of_run(dir, n)?;
+        if track.frames != flown.times.len() {
+            return Err(ViewError::Input(format!(
+                "{}: {} recorded frames read twice as {}",
+                dir.join("log.bin").display(),
+                flown.times.len(),
+                track.frames
+            )));
+        }
         let mut kin = vec![Kinematics::default(); n];
         for &t in &times {
             let k = flown.times.partition_point(|&x| x <= t).saturating_sub(1);
@@ -463,6 +574,7 @@ impl Scene {
                 &flown.alive[k],
                 Some(ghosts),
             );
+            b.failsafe(track.at(k));
         }
         let mut s = b.scene;
         s.homes = flown.design.homes.iter().map(|h| [h.x, h.y, h.z]).collect();
@@ -502,7 +614,7 @@ impl Scene {
             )));
         }
         for f in &log.frames {
-            if f.states.len() != n || f.alive.len() != n {
+            if f.states.len() != n || f.alive.len() != n || f.commands.len() != n {
                 return Err(ViewError::Input(format!(
                     "{}: frame of tick {} is not {n} drones",
                     log_path.display(),
@@ -532,6 +644,11 @@ impl Scene {
             .iter()
             .map(|d| swarmshow_core::geometry::v3(d.offset))
             .collect();
+        let mut track = ActionTrack::new(n);
+        for f in &log.frames {
+            track.record(f.commands.iter().map(|c| c.telemetry.failsafe_action));
+        }
+        track.rewind();
         let mut kin = vec![Kinematics::default(); n];
         for &t in &times {
             let k = rec.partition_point(|&x| x <= t).saturating_sub(1);
@@ -568,6 +685,7 @@ impl Scene {
                 .map(|&a| if a { [235, 235, 235] } else { [0, 0, 0] })
                 .collect();
             b.push(t, &kin, colours, &f.alive, Some(ghosts));
+            b.failsafe(track.at(k));
         }
         let mut s = b.scene;
         s.homes = (0..n)
@@ -615,6 +733,30 @@ impl Scene {
     pub fn drones(&self) -> usize {
         self.names.len()
     }
+
+    /// Each drone's failsafe action (`msg::failsafe::ACTION_*`) at `frame`, replayed
+    /// from [`Scene::failsafe`]'s changes.
+    pub fn failsafe_at(&self, frame: usize) -> Vec<u8> {
+        let mut out = vec![fs::ACTION_NONE; self.drones()];
+        for &(f, i, a) in &self.failsafe {
+            if f as usize > frame {
+                break;
+            }
+            if let Some(x) = out.get_mut(i as usize) {
+                *x = a;
+            }
+        }
+        out
+    }
+}
+
+/// Whether a failsafe action takes the drone out of the show: it holds, lands, returns
+/// or has landed (the page marks it). `continue` (fired, reported, flying on) does not.
+pub fn failsafe_marks(action: u8) -> bool {
+    matches!(
+        action,
+        fs::ACTION_HOLD | fs::ACTION_LAND | fs::ACTION_RETURN | fs::ACTION_LANDED
+    )
 }
 
 fn kind_name(kind: EventKind) -> String {
