@@ -109,6 +109,28 @@ impl AttitudeFilter {
         self.rotation.renormalize();
     }
 
+    /// A tilt correction from a GNSS interval (docs/sensors.md §6): over the same
+    /// stretch of time, the mean specific force the IMU measured, rotated by the
+    /// estimate into the world frame (`measured_world`), against the one the GNSS
+    /// velocities imply, a − g (`reference_world`). A tilt error rotates the first
+    /// away from the second; the estimate is rotated back about their cross product by
+    /// the fraction k_p Δt of the angle between them (at most all of it), as the
+    /// continuous correction would over the interval Δt, and the gyro bias is pulled
+    /// by k_i Δt.
+    pub fn correct_tilt(&mut self, measured_world: Vec3, reference_world: Vec3, interval_s: f64) {
+        let (nm, nr) = (measured_world.norm(), reference_world.norm());
+        if nm < 1e-6 || nr < 1e-6 || interval_s <= 0.0 {
+            return;
+        }
+        // Small-angle rotation vector taking the measured direction onto the reference.
+        let e_world = (measured_world / nm).cross(&(reference_world / nr));
+        let fraction = (self.gains.kp * interval_s).min(1.0);
+        self.rotation = Rotation3::new(e_world * fraction) * self.rotation;
+        self.rotation.renormalize();
+        let e_body = self.rotation.inverse() * e_world;
+        self.bias -= e_body * (self.gains.ki * interval_s);
+    }
+
     /// The estimated body-to-world rotation.
     pub fn rotation(&self) -> &Rotation3<f64> {
         &self.rotation

@@ -4,9 +4,12 @@
 //!
 //! Each tick, with the IMU sample of the period that just ended:
 //!
-//! 1. the attitude filter steps with the gyro, the specific force and the world
-//!    acceleration the translational filter estimated at the previous tick (and the
-//!    heading, when a GNSS solution came);
+//! 1. the attitude filter steps with the gyro (and the heading, when a solution
+//!    came); the tilt is corrected at each solution from the interval since the last:
+//!    the mean specific force the IMU measured over it, rotated by R̂, against the
+//!    a − g the two solutions' velocities imply over the same stretch of time (not
+//!    the accelerometer's reading against itself rotated by R̂, which agrees with any
+//!    R̂ and would hide every tilt error);
 //! 2. the measured acceleration in the world frame, a = R̂ f̃ + g, propagates the
 //!    translational filter over dt (from the second tick on);
 //! 3. a GNSS solution delivered at this tick updates it: when its mode differs from
@@ -14,6 +17,8 @@
 //!    position (valid `t − t_valid` ago) and the velocity are fused.
 //!
 //! The state handed to the controllers is (p̂, v̂, Θ̂, Θ̇̂).
+
+use std::collections::VecDeque;
 
 use crate::Vec3;
 use crate::dynamics::quadrotor::BodyState;
@@ -28,6 +33,10 @@ use crate::sensors::{GnssConfig, GnssMode};
 /// on the ground, or hovering at its start).
 const START_SIGMA_V: f64 = 0.05;
 
+/// Ticks of world specific force kept for the GNSS tilt correction: a latency plus a
+/// GNSS interval must fit (2 s at 500 Hz).
+const SUM_TICKS: usize = 1000;
+
 /// The estimators of one drone.
 #[derive(Debug, Clone)]
 pub struct Navigator {
@@ -35,9 +44,12 @@ pub struct Navigator {
     gravity: Vec3,
     filter: NavFilter,
     attitude: AttitudeFilter,
-    /// The world acceleration estimated at the last tick (the attitude filter's
-    /// accelerometer reference).
-    accel_world: Vec3,
+    /// Running sum of the world specific force R̂ f̃ per tick, for the last
+    /// [`SUM_TICKS`] ticks: (tick, Σ up to and including it).
+    sf_sums: VecDeque<(u64, Vec3)>,
+    sf_total: Vec3,
+    /// The last delivered GNSS velocity and the tick of its time of validity.
+    last_gnss_v: Option<(Vec3, u64)>,
     /// Mode of the last delivered solution ([`nav_mode`]).
     mode: u8,
     stepped: bool,
@@ -70,7 +82,9 @@ impl Navigator {
                 errors(&config.gnss, best),
             ),
             attitude: AttitudeFilter::new(theta, config.attitude, gravity),
-            accel_world: Vec3::zeros(),
+            sf_sums: VecDeque::new(),
+            sf_total: Vec3::zeros(),
+            last_gnss_v: None,
             mode: nav_mode::NO_FIX,
             stepped: false,
         }
@@ -82,14 +96,28 @@ impl Navigator {
         let fix = frame.flags & SensorFrame::FLAG_GNSS_FIX != 0;
         let f = v3(s.specific_force);
         let heading = fix.then_some(s.heading_rad);
-        self.attitude
-            .step(v3(s.angular_velocity), f, self.accel_world, heading, dt);
+        // The gyro and the heading every tick; the tilt from each GNSS interval below.
+        self.attitude.step(
+            v3(s.angular_velocity),
+            Vec3::zeros(),
+            Vec3::zeros(),
+            heading,
+            dt,
+        );
+        let sf_world = self.attitude.rotation() * f;
+        self.sf_total += sf_world;
+        self.sf_sums.push_back((frame.tick, self.sf_total));
+        while self.sf_sums.len() > SUM_TICKS {
+            self.sf_sums.pop_front();
+        }
+        if fix {
+            self.tilt_from_gnss(s, dt);
+        }
         let a = self.attitude.rotation() * f + self.gravity;
         if self.stepped {
             self.filter.predict(a, dt);
         }
         self.stepped = true;
-        self.accel_world = a - self.filter.accel_bias();
         if fix {
             let mode = s.gnss_mode as u8;
             if mode != self.mode
@@ -109,6 +137,33 @@ impl Navigator {
             theta: self.attitude.euler(),
             omega: self.attitude.euler_rates(),
         }
+    }
+
+    /// The tilt correction of a GNSS interval: the mean world specific force the IMU
+    /// says over [t_prev, t_valid] against a − g from the two solutions' velocities.
+    fn tilt_from_gnss(&mut self, s: &NavSample, dt: f64) {
+        let v = v3(s.gnss_velocity);
+        let k = (s.gnss_t_valid_s / dt).round() as u64;
+        let previous = self.last_gnss_v.replace((v, k));
+        let Some((v0, k0)) = previous else {
+            return;
+        };
+        let sum_at = |tick: u64| {
+            self.sf_sums
+                .binary_search_by_key(&tick, |e| e.0)
+                .ok()
+                .map(|i| self.sf_sums[i].1)
+        };
+        if k <= k0 {
+            return;
+        }
+        let (Some(c1), Some(c0)) = (sum_at(k), sum_at(k0)) else {
+            return;
+        };
+        let span = (k - k0) as f64 * dt;
+        let measured = (c1 - c0) / (k - k0) as f64;
+        let reference = (v - v0) / span - self.gravity;
+        self.attitude.correct_tilt(measured, reference, span);
     }
 
     /// Mode of the last delivered solution ([`nav_mode`]; `NO_FIX` before the first).
