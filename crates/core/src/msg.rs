@@ -34,7 +34,8 @@ pub struct PerceivedDrone {
     pub id: u32,
     /// Padding, always zero.
     pub _pad: u32,
-    /// Its position, m, world frame.
+    /// Its position, m, world frame; with [`SensorFrame::FLAG_NAVIGATION`], relative to
+    /// the perceiving drone's true position (what an onboard sensor measures).
     pub position: [f64; 3],
 }
 
@@ -42,7 +43,8 @@ pub struct PerceivedDrone {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 #[repr(C)]
 pub struct PerceivedObstacle {
-    /// Nearest surface point, m, world frame.
+    /// Nearest surface point, m, world frame; with [`SensorFrame::FLAG_NAVIGATION`],
+    /// relative to the perceiving drone's true position.
     pub point: [f64; 3],
     /// Unit outward surface normal at that point. The signed clearance of the drone is
     /// `(P - point) · normal`; it is negative when the drone is inside the obstacle.

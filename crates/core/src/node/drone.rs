@@ -309,7 +309,13 @@ impl DroneNode {
             .control(p_err, v_err, pinning, &self.neighbour_errors);
 
         let (f_apf, capped) = if self.strategy.uses_apf() {
-            self.repulsion(state.p, frame)
+            // On its sensors the drone perceives the others relative to itself.
+            let me = if self.nav.is_some() {
+                Vec3::zeros()
+            } else {
+                state.p
+            };
+            self.repulsion(me, frame)
         } else {
             (Vec3::zeros(), 0)
         };

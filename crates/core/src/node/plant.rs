@@ -296,11 +296,18 @@ impl Plant {
             f.flags |= SensorFrame::FLAG_PERCEPTION_TRUNCATED;
             near.truncate(MAX_PERCEIVED_DRONES);
         }
+        // On its sensors a drone does not know where it truly is: what it perceives of
+        // the others is relative to itself, as an onboard sensor measures it.
+        let origin = if self.sensing.is_some() {
+            me
+        } else {
+            Vec3::zeros()
+        };
         for (slot, &(_, j)) in f.drones.iter_mut().zip(near.iter()) {
             *slot = PerceivedDrone {
                 id: j as u32,
                 _pad: 0,
-                position: self.bodies[j].p.into(),
+                position: (self.bodies[j].p - origin).into(),
             };
         }
         f.n_drones = near.len() as u32;
@@ -321,7 +328,7 @@ impl Plant {
         }
         for (slot, s) in f.obstacles.iter_mut().zip(surfaces.iter()) {
             *slot = PerceivedObstacle {
-                point: s.2.into(),
+                point: (s.2 - origin).into(),
                 normal: s.3.into(),
             };
         }
@@ -502,6 +509,50 @@ mod tests {
 
     fn plant(n: usize) -> Plant {
         Plant::new(&crate::node::params::tests::swarm(n))
+    }
+
+    #[test]
+    fn on_its_sensors_a_drone_gets_no_state_and_perceives_the_others_relative_to_itself() {
+        let mut swarm = crate::node::params::tests::swarm(2);
+        swarm.navigation.mode = crate::navigation::config::NavMode::RtkFixed;
+        swarm.starts = vec![Vec3::new(1.0, 2.0, 0.0), Vec3::new(2.0, 3.0, 0.5)];
+        let p = Plant::new(&swarm);
+        let f = p.frame(0);
+        assert_eq!(f.state, [0.0; 12]);
+        assert_ne!(f.flags & SensorFrame::FLAG_NAVIGATION, 0);
+        assert_eq!(f.flags & SensorFrame::FLAG_GNSS_FIX, 0, "no solution delivered yet");
+        assert_eq!(f.perceived_drones()[0].position, [1.0, 1.0, 0.5]);
+        // At rest on the ground the accelerometer reads +g up, to within its noise and
+        // turn-on bias.
+        let sf = f.nav.specific_force;
+        assert!((sf[2] - 9.81).abs() < 0.5 && sf[0].abs() < 0.5, "{sf:?}");
+        assert_eq!(u32::from(crate::msg::nav_mode::NO_FIX), f.nav.gnss_mode);
+        // In truth mode the same frame carries the state and world positions.
+        let truth = Plant::new(&crate::node::params::tests::swarm(2));
+        let f = truth.frame(0);
+        assert_eq!(f.flags & SensorFrame::FLAG_NAVIGATION, 0);
+        assert_eq!(f.nav, NavSample::default());
+    }
+
+    #[test]
+    fn a_solution_is_delivered_its_latency_after_its_epoch() {
+        let mut swarm = crate::node::params::tests::swarm(1);
+        swarm.navigation.mode = crate::navigation::config::NavMode::RtkFixed;
+        swarm.starts = vec![Vec3::new(0.0, 0.0, 5.0)];
+        let mut p = Plant::new(&swarm);
+        let cmd = vec![Command::default(); 1];
+        // 10 Hz and 0.12 s at dt = 0.002: epochs every 50 ticks, delivered 60 later.
+        let mut delivered = Vec::new();
+        for _ in 0..200 {
+            let f = p.frame(0);
+            if f.flags & SensorFrame::FLAG_GNSS_FIX != 0 {
+                delivered.push((f.tick, f.nav.gnss_t_valid_s));
+            }
+            p.step(&cmd);
+        }
+        let ticks: Vec<u64> = delivered.iter().map(|d| d.0).collect();
+        assert_eq!(ticks, vec![60, 110, 160]);
+        assert!((delivered[1].1 - 0.1).abs() < 1e-12, "{delivered:?}");
     }
 
     proptest! {
