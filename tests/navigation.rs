@@ -252,7 +252,7 @@ fn sensor_noise_and_rtk_loss_are_refused_in_the_wrong_navigation_mode() {
     let e = small_wind()
         .edited(|s| {
             s.navigation = Some(NavigationConfig {
-                mode: NavMode::RtkFloat,
+                mode: NavMode::RtkFixed,
                 ..NavigationConfig::default()
             });
             s.faults.push(Fault::SensorNoise {
@@ -269,7 +269,7 @@ fn sensor_noise_and_rtk_loss_are_refused_in_the_wrong_navigation_mode() {
     let e = small_wind()
         .edited(|s| {
             let mut nav = NavigationConfig {
-                mode: NavMode::Fix,
+                mode: NavMode::RtkFixed,
                 ..NavigationConfig::default()
             };
             nav.gnss.rate_hz = 7.0;
@@ -277,4 +277,23 @@ fn sensor_noise_and_rtk_loss_are_refused_in_the_wrong_navigation_mode() {
         })
         .expect_err("a GNSS period that is not whole ticks");
     assert!(e.to_string().contains("navigation.gnss.rate_hz"), "{e}");
+    // A receiver that never fixes, and a failsafe that requires it fixed: every drone
+    // would hold at takeoff; refused, naming the field.
+    let e = small_wind()
+        .edited(|s| {
+            s.navigation = Some(NavigationConfig {
+                mode: NavMode::RtkFloat,
+                ..NavigationConfig::default()
+            });
+        })
+        .expect_err("require better than the mode reaches");
+    assert!(
+        e.to_string().contains("failsafe.positioning.require"),
+        "{e}"
+    );
+    // In truth mode the GNSS defaults play no part: a control period the 10 Hz epoch
+    // is no whole multiple of is accepted as before.
+    small_wind()
+        .edited(|s| s.simulation.dt = 0.003)
+        .expect("truth mode at dt = 0.003");
 }

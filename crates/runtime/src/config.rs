@@ -448,9 +448,41 @@ impl Scenario {
 
     fn validate_navigation(&self) -> Check {
         let nav = self.navigation.clone().unwrap_or_default();
-        nav.validate(self.simulation.dt).map_err(Invalid::from)?;
-        if let Some(f) = &self.failsafe {
-            f.validate()?;
+        if nav.sensors_on() {
+            nav.validate(self.simulation.dt).map_err(Invalid::from)?;
+        }
+        let failsafe = self.failsafe.clone().unwrap_or_default();
+        failsafe.validate()?;
+        if let Some(best) = nav.mode.best_gnss()
+            && best > failsafe.positioning.require
+            && failsafe.positioning.action != swarmshow_core::node::failsafe::FlightAction::Continue
+        {
+            return Err(Invalid::new(
+                "failsafe.positioning.require",
+                format!(
+                    "{} is better than navigation.mode = \"{}\" ever reaches: every drone \
+                     would fire its positioning failsafe at takeoff; require \"{}\" or worse, \
+                     or set its action to \"continue\"",
+                    failsafe.positioning.require.name(),
+                    nav.mode.name(),
+                    best.name()
+                ),
+            ));
+        }
+        let least = (MAX_DELAY_TICKS as f64 + 1.0) * self.simulation.dt;
+        if failsafe.no_shares.action != swarmshow_core::node::failsafe::FlightAction::Continue
+            && failsafe.no_shares.grace_s < least
+        {
+            return Err(Invalid::new(
+                "failsafe.no_shares.grace_s",
+                format!(
+                    "{} s is shorter than the longest a share may be delayed ({} ticks of \
+                     {} s: {least} s); allowed from {least} s",
+                    failsafe.no_shares.grace_s,
+                    MAX_DELAY_TICKS + 1,
+                    self.simulation.dt
+                ),
+            ));
         }
         for (k, f) in self.faults.iter().enumerate() {
             match f {

@@ -116,6 +116,8 @@ pub struct DroneNode {
     /// The estimators, when the drone flies on its sensors.
     nav: Option<Navigator>,
     failsafes: Failsafes,
+    /// The last command's thrust over the weight (the land detector's input).
+    thrust_ratio: f64,
 }
 
 impl DroneNode {
@@ -182,8 +184,9 @@ impl DroneNode {
                 Navigator::new(
                     &swarm.navigation,
                     start.p,
-                    Vec3::new(0.0, 0.0, swarm.yaw_deg.to_radians()),
+                    start.theta,
                     swarm.drone.gravity,
+                    swarm.dt,
                 )
             }),
             failsafes: Failsafes::new(
@@ -193,6 +196,7 @@ impl DroneNode {
                 !neighbours.is_empty(),
                 swarm.dt,
             ),
+            thrust_ratio: 1.0,
         }
     }
 
@@ -290,6 +294,7 @@ impl DroneNode {
                 v: state.v,
                 nav_mode,
                 shares_used,
+                thrust_ratio: self.thrust_ratio,
             },
             t,
         );
@@ -399,6 +404,11 @@ impl DroneNode {
             command.moments = [0.0; 3];
             command.accel = [0.0; 3];
         }
+        let weight = self.mass * self.gravity;
+        self.thrust_ratio = match self.strategy.model() {
+            Model::PointMass => (command.accel[2] + self.gravity) / self.gravity,
+            Model::EulerSixDof => command.thrust / weight,
+        };
         command.telemetry = telemetry;
         let share = Share {
             tick: k,

@@ -166,7 +166,7 @@ impl Default for FailsafeConfig {
 }
 
 /// Most vertices of all geofence polygons together.
-pub const MAX_FENCE_VERTICES: usize = 10_000;
+pub const MAX_FENCE_VERTICES: usize = 1_000;
 
 impl FailsafeConfig {
     /// Checks every field; names are dotted from `failsafe`.
@@ -178,6 +178,7 @@ impl FailsafeConfig {
             0.1,
             20.0,
         )?;
+        range("failsafe.brake_m_s2", self.brake_m_s2, 0.1, 20.0)?;
         range(
             "failsafe.positioning.grace_s",
             self.positioning.grace_s,
@@ -323,13 +324,13 @@ fn brake(p: Vec3, v: Vec3, tau: f64, a: f64) -> (Vec3, Vec3, Vec3) {
     }
 }
 
-/// The reference a landing descends to: a little below the ground, so that the
-/// drone presses on it and the land detector sees it.
-const LAND_Z_END_M: f64 = -0.3;
-/// Land detector: pressed down by more than this, m …
+/// Land detector (after PX4's: the vehicle pressed down, still, on little thrust):
+/// the descending reference ahead of the estimate by more than this, m …
 const LAND_PRESSED_M: f64 = 0.1;
 /// … and not moving faster than this vertically, m/s …
 const LAND_STILL_M_S: f64 = 0.2;
+/// … the last command's thrust below this fraction of the weight …
+const LAND_THRUST_RATIO: f64 = 0.5;
 /// … for this long, s.
 const LAND_DETECT_S: f64 = 1.0;
 
@@ -381,6 +382,8 @@ pub struct Inputs {
     pub nav_mode: u8,
     /// Neighbour shares used this tick.
     pub shares_used: usize,
+    /// The previous command's collective thrust over the weight (1 in hover).
+    pub thrust_ratio: f64,
 }
 
 impl Failsafes {
@@ -419,9 +422,12 @@ impl Failsafes {
     pub fn step(&mut self, inp: &Inputs, t: f64) -> Override {
         let k = inp.tick;
         let c = Arc::clone(&self.config);
-        // Positioning: worse than required (the mode codes order from best to worst).
+        // Positioning: worse than required (the mode codes order from best to worst);
+        // before its first solution a drone waits (real firmware does not arm).
         let required = nav_mode::RTK_FIXED + c.positioning.require as u8;
-        let degraded = inp.nav_mode != nav_mode::TRUTH && inp.nav_mode > required;
+        let degraded = inp.nav_mode != nav_mode::TRUTH
+            && inp.nav_mode != nav_mode::NO_FIX
+            && inp.nav_mode > required;
         if degraded {
             let since = *self.degraded_since.get_or_insert(k);
             if k - since >= self.grace_ticks(c.positioning.grace_s) {
@@ -551,9 +557,13 @@ impl Failsafes {
         }
     }
 
-    /// The landing reference, and the land detector: once the reference has reached
-    /// its end, a drone pressed down by more than [`LAND_PRESSED_M`] that moves slower
-    /// than [`LAND_STILL_M_S`] vertically for [`LAND_DETECT_S`] has landed.
+    /// The landing reference, and the land detector. The reference descends at
+    /// `speed` with no floor (the drone knows its height only as well as its
+    /// estimate): the ground stops the drone, the reference runs on ahead of it, and
+    /// a drone pressed down by more than [`LAND_PRESSED_M`], moving slower than
+    /// [`LAND_STILL_M_S`] vertically, on less than [`LAND_THRUST_RATIO`] of its weight
+    /// for [`LAND_DETECT_S`] has landed. (A drone held still in the air — by another's
+    /// field — needs its full weight in thrust, so it is not taken for landed.)
     fn landing(
         &mut self,
         from: Vec3,
@@ -562,17 +572,11 @@ impl Failsafes {
         inp: &Inputs,
         t: f64,
     ) -> (Vec3, Vec3, Vec3) {
-        let z = from.z - speed * (t - t0);
-        if z > LAND_Z_END_M {
-            self.pressed_ticks = 0;
-            return (
-                Vec3::new(from.x, from.y, z),
-                Vec3::new(0.0, 0.0, -speed),
-                Vec3::zeros(),
-            );
-        }
-        let p_d = Vec3::new(from.x, from.y, LAND_Z_END_M);
-        if inp.p.z - p_d.z > LAND_PRESSED_M && inp.v.z.abs() < LAND_STILL_M_S {
+        let p_d = Vec3::new(from.x, from.y, from.z - speed * (t - t0));
+        if inp.p.z - p_d.z > LAND_PRESSED_M
+            && inp.v.z.abs() < LAND_STILL_M_S
+            && inp.thrust_ratio < LAND_THRUST_RATIO
+        {
             self.pressed_ticks += 1;
             if self.pressed_ticks >= self.grace_ticks(LAND_DETECT_S) {
                 self.state.action = fs::ACTION_LANDED;
@@ -580,7 +584,7 @@ impl Failsafes {
         } else {
             self.pressed_ticks = 0;
         }
-        (p_d, Vec3::zeros(), Vec3::zeros())
+        (p_d, Vec3::new(0.0, 0.0, -speed), Vec3::zeros())
     }
 }
 
@@ -595,6 +599,7 @@ mod tests {
             v: Vec3::zeros(),
             nav_mode: mode,
             shares_used: shares,
+            thrust_ratio: 1.0,
         }
     }
 
@@ -699,20 +704,28 @@ mod tests {
         assert_eq!(f.state().fired, fs::GEOFENCE);
         let (p, v, _) = o.reference.expect("landing");
         assert_eq!((p, v.z), (out, -0.7));
-        // The reference reaches its end after (2 + 0.3) / 0.7 s; the drone sits on the
-        // ground (z = 0, pressed 0.3 m) and is still: motors off one second later.
+        // The drone follows the reference down to the ground (z = 0 at 2/0.7 s), where it
+        // stops while the reference runs on; once pressed 0.1 m (at (2 + 0.1)/0.7 s),
+        // still and on little thrust, motors off one second later. Held still in the
+        // air on its full weight, it is never taken for landed.
+        let mut held = f.clone();
         let mut landed_at = None;
         for k in 1..1000u64 {
             let t = k as f64 * 0.01;
             let p = Vec3::new(out.x, out.y, (2.0 - 0.7 * t).max(0.0));
-            let o = f.step(&inputs(k, p, nav_mode::TRUTH, 1), t);
+            let mut inp = inputs(k, p, nav_mode::TRUTH, 1);
+            inp.thrust_ratio = if p.z > 0.0 { 1.0 } else { 0.0 };
+            let mut in_air = inputs(k, out, nav_mode::TRUTH, 1);
+            in_air.thrust_ratio = 1.0;
+            assert!(!held.step(&in_air, t).motors_off, "held in the air at {t}");
+            let o = f.step(&inp, t);
             if o.motors_off {
                 landed_at = Some(t);
                 break;
             }
         }
         let t = landed_at.expect("landed");
-        assert!((t - (2.3 / 0.7 + 1.0)).abs() < 0.03, "landed at {t}");
+        assert!((t - (2.1 / 0.7 + 1.0)).abs() < 0.03, "landed at {t}");
         assert_eq!(f.state().action, fs::ACTION_LANDED);
     }
 

@@ -33,10 +33,6 @@ use crate::sensors::{GnssConfig, GnssMode};
 /// on the ground, or hovering at its start).
 const START_SIGMA_V: f64 = 0.05;
 
-/// Ticks of world specific force kept for the GNSS tilt correction: a latency plus a
-/// GNSS interval must fit (2 s at 500 Hz).
-const SUM_TICKS: usize = 1000;
-
 /// The estimators of one drone.
 #[derive(Debug, Clone)]
 pub struct Navigator {
@@ -48,6 +44,8 @@ pub struct Navigator {
     /// [`SUM_TICKS`] ticks: (tick, Σ up to and including it).
     sf_sums: VecDeque<(u64, Vec3)>,
     sf_total: Vec3,
+    /// How many ticks `sf_sums` keeps: a GNSS interval plus the latency, and two more.
+    sum_ticks: usize,
     /// The last delivered GNSS velocity and the tick of its time of validity.
     last_gnss_v: Option<(Vec3, u64)>,
     /// Mode of the last delivered solution ([`nav_mode`]).
@@ -63,7 +61,7 @@ impl Navigator {
     /// The navigation of a drone starting at rest at `start` with attitude `theta`
     /// (what it knows of itself before the first solution: its start, to within the
     /// best mode's σ).
-    pub fn new(config: &NavigationConfig, start: Vec3, theta: Vec3, gravity: f64) -> Self {
+    pub fn new(config: &NavigationConfig, start: Vec3, theta: Vec3, gravity: f64, dt: f64) -> Self {
         let best = config.mode.best_gnss().unwrap_or(GnssMode::RtkFixed);
         let e = config.gnss.errors(best);
         let sigma_p =
@@ -84,6 +82,8 @@ impl Navigator {
             attitude: AttitudeFilter::new(theta, config.attitude, gravity),
             sf_sums: VecDeque::new(),
             sf_total: Vec3::zeros(),
+            sum_ticks: (config.epoch_ticks(dt).unwrap_or(1) + config.latency_ticks(dt) + 2)
+                as usize,
             last_gnss_v: None,
             mode: nav_mode::NO_FIX,
             stepped: false,
@@ -107,7 +107,7 @@ impl Navigator {
         let sf_world = self.attitude.rotation() * f;
         self.sf_total += sf_world;
         self.sf_sums.push_back((frame.tick, self.sf_total));
-        while self.sf_sums.len() > SUM_TICKS {
+        while self.sf_sums.len() > self.sum_ticks {
             self.sf_sums.pop_front();
         }
         if fix {
@@ -118,8 +118,11 @@ impl Navigator {
             self.filter.predict(a, dt);
         }
         self.stepped = true;
-        if fix {
-            let mode = s.gnss_mode as u8;
+        // A solution of a mode this drone does not know (a damaged frame) is not used.
+        let mode = u8::try_from(s.gnss_mode)
+            .ok()
+            .filter(|&m| mode_of(m).is_some());
+        if fix && let Some(mode) = mode {
             if mode != self.mode
                 && let Some(m) = mode_of(mode)
             {
@@ -127,8 +130,11 @@ impl Navigator {
             }
             self.mode = mode;
             let t = frame.tick as f64 * dt;
-            self.filter
-                .update_position(v3(s.gnss_position), (t - s.gnss_t_valid_s).max(0.0));
+            let lag = (t - s.gnss_t_valid_s).max(0.0);
+            self.filter.update_position(v3(s.gnss_position), lag);
+            // The velocity is fused as current (it was valid `lag` ago: at 1 m/s² and
+            // 0.12 s, 0.12 m/s off; carrying it to now by the IMU's Δv since made RTK
+            // float estimates worse here, for a reason not yet found: docs/sensors.md §6).
             self.filter.update_velocity(v3(s.gnss_velocity));
         }
         BodyState {

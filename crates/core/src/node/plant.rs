@@ -520,7 +520,11 @@ mod tests {
         let f = p.frame(0);
         assert_eq!(f.state, [0.0; 12]);
         assert_ne!(f.flags & SensorFrame::FLAG_NAVIGATION, 0);
-        assert_eq!(f.flags & SensorFrame::FLAG_GNSS_FIX, 0, "no solution delivered yet");
+        assert_eq!(
+            f.flags & SensorFrame::FLAG_GNSS_FIX,
+            0,
+            "no solution delivered yet"
+        );
         assert_eq!(f.perceived_drones()[0].position, [1.0, 1.0, 0.5]);
         // At rest on the ground the accelerometer reads +g up, to within its noise and
         // turn-on bias.

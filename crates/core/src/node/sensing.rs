@@ -89,8 +89,9 @@ impl Sensing {
             epoch_ticks,
             latency_ticks: config.latency_ticks(dt),
             heading_sigma: config.heading_sigma_rad,
-            p_base: config.outages.base_per_hour * period_h,
-            p_drone: config.outages.drone_per_hour * period_h,
+            // A Poisson arrival within one epoch: 1 − e^(−rate Δt).
+            p_base: -(-config.outages.base_per_hour * period_h).exp_m1(),
+            p_drone: -(-config.outages.drone_per_hour * period_h).exp_m1(),
             mean_outage_epochs: config.outages.mean_duration_s / (epoch_ticks as f64 * dt),
             base_outage_until: 0,
             common: GnssCommon::new(&config.gnss, seed),

@@ -317,6 +317,9 @@ impl Flight {
                 }
             }
         }
+        if new.is_empty() {
+            return Ok(());
+        }
         let config = self.scenario.failsafe.clone().unwrap_or_default();
         let t = k as f64 * self.plant.dt();
         for (i, bit, tel) in new {
