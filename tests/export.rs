@@ -572,12 +572,16 @@ fn a_small_flight_exports_the_log_bit_for_bit_with_every_event() {
     });
 }
 
-/// The tiny scenario flying on its sensors with a plain 3-D fix, whose positioning
-/// failsafe wants RTK fixed: it fires 0.2 s after the start and holds every drone.
+/// The tiny scenario flying on its sensors with the base station down from the start:
+/// the receivers fall to float at 0.1 s and to a plain fix at 0.2 s, and the
+/// positioning failsafe, which wants RTK fixed, fires 0.2 s after the first float
+/// solution and holds every drone.
 fn tiny_on_sensors(ticks: u64) -> ValidScenario {
     let toml = common::tiny_toml(ticks)
-        + "\n[navigation]\nmode = \"fix\"\n\n[failsafe.positioning]\n\
-           require = \"rtk_fixed\"\ngrace_s = 0.2\naction = \"hold\"\n";
+        + "\n[navigation]\nmode = \"rtk_fixed\"\n\n[navigation.gnss.outage]\n\
+           fixed_to_float_s = 0.1\nfloat_to_fix_s = 0.2\n\n[failsafe.positioning]\n\
+           require = \"rtk_fixed\"\ngrace_s = 0.2\naction = \"hold\"\n\n[[faults]]\n\
+           kind = \"rtk_loss\"\nticks = [0, 100000]\n";
     swarmshow::config::Scenario::from_toml(&toml, "tiny on sensors").expect("valid scenario")
 }
 

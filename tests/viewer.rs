@@ -579,12 +579,16 @@ fn the_page_plays_in_headless_chromium() {
     }
 }
 
-/// The tiny scenario flying on a plain 3-D fix whose positioning failsafe wants RTK
-/// fixed: it fires 0.2 s into the flight and every drone holds from then on.
+/// The tiny scenario flying on its sensors with the base station down from the start:
+/// the receivers fall to float at 0.1 s and to a plain fix at 0.2 s, and the
+/// positioning failsafe, which wants RTK fixed, fires 0.2 s after the first float
+/// solution and holds every drone.
 fn tiny_in_failsafe(dir: &Path) -> swarmshow::log::RunLog {
     let toml = common::tiny_toml(500)
-        + "\n[navigation]\nmode = \"fix\"\n\n[failsafe.positioning]\n\
-           require = \"rtk_fixed\"\ngrace_s = 0.2\naction = \"hold\"\n";
+        + "\n[navigation]\nmode = \"rtk_fixed\"\n\n[navigation.gnss.outage]\n\
+           fixed_to_float_s = 0.1\nfloat_to_fix_s = 0.2\n\n[failsafe.positioning]\n\
+           require = \"rtk_fixed\"\ngrace_s = 0.2\naction = \"hold\"\n\n[[faults]]\n\
+           kind = \"rtk_loss\"\nticks = [0, 100000]\n";
     let s = swarmshow::config::Scenario::from_toml(&toml, "tiny in failsafe").expect("valid");
     run_in_process(&s, None, Layout::Sequential, dir, false).expect("flight");
     swarmshow::log::RunLog::read_run(dir).expect("log")
