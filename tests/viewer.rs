@@ -417,6 +417,17 @@ impl Drop for Browser {
 }
 
 /// Why the browser test cannot run here, if it cannot.
+/// The page logged no error to the browser's console.
+fn assert_no_console_errors(b: &Browser) {
+    let errors: Vec<Value> = b
+        .console()
+        .expect("console")
+        .into_iter()
+        .filter(|e| e["level"] == json!("SEVERE"))
+        .collect();
+    assert!(errors.is_empty(), "console errors: {errors:?}");
+}
+
 fn no_browser() -> Option<String> {
     [CHROMIUM, CHROMEDRIVER]
         .iter()
@@ -559,13 +570,7 @@ fn the_page_plays_in_headless_chromium() {
     distinct.dedup();
     assert!(distinct.len() > 200, "{} colours only", distinct.len());
 
-    let errors: Vec<Value> = b
-        .console()
-        .expect("console")
-        .into_iter()
-        .filter(|e| e["level"] == json!("SEVERE"))
-        .collect();
-    assert!(errors.is_empty(), "console errors: {errors:?}");
+    assert_no_console_errors(&b);
     let page_error = b.js("return swarmView.error").expect("error");
     assert!(page_error.is_null(), "{page_error}");
 
@@ -737,13 +742,7 @@ fn drones_in_failsafe_are_marked_in_the_scene_and_the_page() {
         ring0, 0,
         "ring pixels around drone 0 at {at0} before any failsafe"
     );
-    let errors: Vec<Value> = b
-        .console()
-        .expect("console")
-        .into_iter()
-        .filter(|e| e["level"] == json!("SEVERE"))
-        .collect();
-    assert!(errors.is_empty(), "console errors: {errors:?}");
+    assert_no_console_errors(&b);
     assert!(b.js("return swarmView.error").expect("error").is_null());
 }
 
@@ -833,13 +832,7 @@ fn measure_page_sizes_and_frame_rates() {
         let fps = b
             .js_async("const done = arguments[arguments.length - 1]; swarmView.measureFps(8, 4, 3).then(done);")
             .expect("fps");
-        let errors: Vec<Value> = b
-            .console()
-            .expect("console")
-            .into_iter()
-            .filter(|e| e["level"] == json!("SEVERE"))
-            .collect();
-        assert!(errors.is_empty(), "console errors: {errors:?}");
+        assert_no_console_errors(&b);
         println!(
             "{:>7} {:>9.1} {:>8} {:>10.2} {:>10.2} {:>10.2} {:>9.2} {:>8.1} {:>10.1} {:>10.3}",
             n,
