@@ -42,6 +42,9 @@ pub enum Purpose {
     /// Random correction outages: a uniform (does one start?) and an exponential (how
     /// long) per drone per epoch; `drone` = [`BASE_STATION`] for the base station.
     RtkOutage = 13,
+    /// A turbulence field's Fourier modes ([`crate::dynamics::turbulence`]): four
+    /// uniforms per mode, drawn once; `drone` is the field, `tick` the mode.
+    Turbulence = 14,
 }
 
 /// The `drone` key of draws that belong to the base station, not to a drone.

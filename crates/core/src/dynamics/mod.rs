@@ -6,11 +6,14 @@
 //!   limits and the ground plane;
 //! - [`disturbance`]: D(t) = bias + amplitude ∘ sin(ω t + phase) and the
 //!   Ornstein–Uhlenbeck wind gust;
-//! - [`rk4`]: the one Runge–Kutta step every integrated state uses.
+//! - [`rk4`]: the one Runge–Kutta step every integrated state uses;
+//! - [`turbulence`]: the Dryden low-altitude field sampled in space and time, and the
+//!   power-law shear (not wired into the plant yet).
 
 pub mod disturbance;
 pub mod quadrotor;
 pub mod rk4;
+pub mod turbulence;
 
 pub use disturbance::{AttitudeDisturbance, OrnsteinUhlenbeck};
 pub use quadrotor::{
