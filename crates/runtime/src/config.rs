@@ -11,7 +11,6 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use swarmshow_core::Vec3;
-use swarmshow_core::faults::Fault;
 use swarmshow_core::formation::Graph;
 pub use swarmshow_core::formation::{DroneSpec, Edge, GraphConfig};
 pub use swarmshow_core::geometry::{Airspace, Cylinder, v3};
@@ -447,67 +446,12 @@ impl Scenario {
     }
 
     fn validate_navigation(&self) -> Check {
-        let nav = self.navigation.clone().unwrap_or_default();
-        if nav.sensors_on() {
-            nav.validate(self.simulation.dt).map_err(Invalid::from)?;
-        }
-        let failsafe = self.failsafe.clone().unwrap_or_default();
-        failsafe.validate()?;
-        if let Some(best) = nav.mode.best_gnss()
-            && best > failsafe.positioning.require
-            && failsafe.positioning.action != swarmshow_core::node::failsafe::FlightAction::Continue
-        {
-            return Err(Invalid::new(
-                "failsafe.positioning.require",
-                format!(
-                    "{} is better than navigation.mode = \"{}\" ever reaches: every drone \
-                     would fire its positioning failsafe at takeoff; require \"{}\" or worse, \
-                     or set its action to \"continue\"",
-                    failsafe.positioning.require.name(),
-                    nav.mode.name(),
-                    best.name()
-                ),
-            ));
-        }
-        let least = (MAX_DELAY_TICKS as f64 + 1.0) * self.simulation.dt;
-        if failsafe.no_shares.action != swarmshow_core::node::failsafe::FlightAction::Continue
-            && failsafe.no_shares.grace_s < least
-        {
-            return Err(Invalid::new(
-                "failsafe.no_shares.grace_s",
-                format!(
-                    "{} s is shorter than the longest a share may be delayed ({} ticks of \
-                     {} s: {least} s); allowed from {least} s",
-                    failsafe.no_shares.grace_s,
-                    MAX_DELAY_TICKS + 1,
-                    self.simulation.dt
-                ),
-            ));
-        }
-        for (k, f) in self.faults.iter().enumerate() {
-            match f {
-                Fault::SensorNoise { .. } if nav.sensors_on() => {
-                    return Err(Invalid::new(
-                        format!("faults[{k}].kind"),
-                        format!(
-                            "sensor_noise perturbs the measured state of navigation.mode = \
-                             \"truth\"; with navigation.mode = \"{}\" the drones fly on \
-                             their sensors, whose errors [navigation] configures",
-                            nav.mode.name()
-                        ),
-                    ));
-                }
-                Fault::RtkLoss { .. } if !nav.sensors_on() => {
-                    return Err(Invalid::new(
-                        format!("faults[{k}].kind"),
-                        "rtk_loss needs the sensors: set [navigation] mode = \"rtk_fixed\", \
-                         \"rtk_float\" or \"fix\"",
-                    ));
-                }
-                _ => {}
-            }
-        }
-        Ok(())
+        swarmshow_core::node::failsafe::validate_navigation(
+            &self.navigation.clone().unwrap_or_default(),
+            &self.failsafe.clone().unwrap_or_default(),
+            &self.faults,
+            self.simulation.dt,
+        )
     }
 
     /// Check every value; the first failure names its field and the allowed range.

@@ -23,7 +23,9 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::Vec3;
-use crate::msg::{failsafe as fs, nav_mode};
+use crate::faults::Fault;
+use crate::msg::{MAX_DELAY_TICKS, failsafe as fs, nav_mode};
+use crate::navigation::config::NavigationConfig;
 use crate::sensors::GnssMode;
 use crate::validation::{Check, Invalid, range};
 
@@ -586,6 +588,75 @@ impl Failsafes {
         }
         (p_d, Vec3::new(0.0, 0.0, -speed), Vec3::zeros())
     }
+}
+
+/// Check a scenario's `[navigation]` and `[failsafe]` together, with its faults and
+/// control period: the sensors' fields (only when they are on), the failsafes' fields,
+/// a positioning requirement the receivers can meet, a no-shares grace longer than a
+/// share's longest delay, and the faults that need (or cannot have) the sensors.
+pub fn validate_navigation(
+    nav: &NavigationConfig,
+    failsafe: &FailsafeConfig,
+    faults: &[Fault],
+    dt: f64,
+) -> Check {
+    if nav.sensors_on() {
+        nav.validate(dt).map_err(Invalid::from)?;
+    }
+    failsafe.validate()?;
+    if let Some(best) = nav.mode.best_gnss()
+        && best > failsafe.positioning.require
+        && failsafe.positioning.action != FlightAction::Continue
+    {
+        return Err(Invalid::new(
+            "failsafe.positioning.require",
+            format!(
+                "{} is better than navigation.mode = \"{}\" ever reaches: every drone \
+                 would fire its positioning failsafe at takeoff; require \"{}\" or worse, \
+                 or set its action to \"continue\"",
+                failsafe.positioning.require.name(),
+                nav.mode.name(),
+                best.name()
+            ),
+        ));
+    }
+    let least = (MAX_DELAY_TICKS as f64 + 1.0) * dt;
+    if failsafe.no_shares.action != FlightAction::Continue && failsafe.no_shares.grace_s < least {
+        return Err(Invalid::new(
+            "failsafe.no_shares.grace_s",
+            format!(
+                "{} s is shorter than the longest a share may be delayed ({} ticks of \
+                 {} s: {least} s); allowed from {least} s",
+                failsafe.no_shares.grace_s,
+                MAX_DELAY_TICKS + 1,
+                dt
+            ),
+        ));
+    }
+    for (k, f) in faults.iter().enumerate() {
+        match f {
+            Fault::SensorNoise { .. } if nav.sensors_on() => {
+                return Err(Invalid::new(
+                    format!("faults[{k}].kind"),
+                    format!(
+                        "sensor_noise perturbs the measured state of navigation.mode = \
+                         \"truth\"; with navigation.mode = \"{}\" the drones fly on \
+                         their sensors, whose errors [navigation] configures",
+                        nav.mode.name()
+                    ),
+                ));
+            }
+            Fault::RtkLoss { .. } if !nav.sensors_on() => {
+                return Err(Invalid::new(
+                    format!("faults[{k}].kind"),
+                    "rtk_loss needs the sensors: set [navigation] mode = \"rtk_fixed\", \
+                     \"rtk_float\" or \"fix\"",
+                ));
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
