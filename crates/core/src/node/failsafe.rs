@@ -423,29 +423,33 @@ impl Failsafes {
     /// Evaluate tick `inp.tick` at time `t` and say what to fly.
     pub fn step(&mut self, inp: &Inputs, t: f64) -> Override {
         let k = inp.tick;
-        let c = Arc::clone(&self.config);
+        // The three settings, copied out (no reference count touched per drone and tick).
+        let (positioning, fence_action, no_shares) = (
+            self.config.positioning,
+            self.config.geofence.action,
+            self.config.no_shares,
+        );
         // Positioning: worse than required (the mode codes order from best to worst);
         // before its first solution a drone waits (real firmware does not arm).
-        let required = nav_mode::RTK_FIXED + c.positioning.require as u8;
+        let required = nav_mode::RTK_FIXED + positioning.require as u8;
         let degraded = inp.nav_mode != nav_mode::TRUTH
             && inp.nav_mode != nav_mode::NO_FIX
             && inp.nav_mode > required;
         if degraded {
             let since = *self.degraded_since.get_or_insert(k);
-            if k - since >= self.grace_ticks(c.positioning.grace_s) {
-                self.fire(fs::POSITIONING, c.positioning.action.code(), inp, t);
+            if k - since >= self.grace_ticks(positioning.grace_s) {
+                self.fire(fs::POSITIONING, positioning.action.code(), inp, t);
             }
         } else {
             self.degraded_since = None;
         }
         if !self.fence.contains(inp.p) {
-            self.fire(fs::GEOFENCE, c.geofence.action.code(), inp, t);
+            self.fire(fs::GEOFENCE, fence_action.code(), inp, t);
         }
         if inp.shares_used > 0 {
             self.last_share = k;
-        } else if self.has_neighbours && k - self.last_share > self.grace_ticks(c.no_shares.grace_s)
-        {
-            self.fire(fs::NO_SHARES, c.no_shares.action.code(), inp, t);
+        } else if self.has_neighbours && k - self.last_share > self.grace_ticks(no_shares.grace_s) {
+            self.fire(fs::NO_SHARES, no_shares.action.code(), inp, t);
         }
         self.motion_at(inp, t)
     }
