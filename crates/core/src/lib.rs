@@ -47,6 +47,7 @@ pub mod rng;
 pub mod sensors;
 pub mod show;
 pub mod spatial;
+pub mod trig;
 pub mod validation;
 pub mod workers;
 

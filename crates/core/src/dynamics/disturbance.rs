@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::Vec3;
+use crate::{Vec3, trig};
 
 /// Attitude disturbance D(t) = bias + amplitude ∘ sin(omega t + phase), per axis (φ, θ, ψ).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -39,18 +39,78 @@ impl AttitudeDisturbance {
         self.bias.iter().all(|b| b.to_bits() == 0) && self.amplitude.iter().all(|a| *a == 0.0)
     }
 
-    /// D(t), rad/s², at simulation time `t` (s).
+    /// D(t), rad/s², at simulation time `t` (s): the [`DisturbanceWave`] at
+    /// (sin ωt, cos ωt), so that the plant, which takes the sines of a period's stage
+    /// times once for all drones, gets the same bits.
     pub fn at(&self, t: f64) -> Vec3 {
-        if self.is_zero() {
-            // bias + 0 ∘ sin(…) is +0 with a +0 bias, whatever the sines: skip them.
+        self.wave().at(trig::sin_cos(self.omega * t))
+    }
+
+    /// The parts of D(t) that do not depend on time.
+    pub fn wave(&self) -> DisturbanceWave {
+        let (sx, cx) = trig::sin_cos(self.phase.x);
+        let (sy, cy) = trig::sin_cos(self.phase.y);
+        let (sz, cz) = trig::sin_cos(self.phase.z);
+        DisturbanceWave {
+            bias: self.bias,
+            amplitude_cos: self.amplitude.component_mul(&Vec3::new(cx, cy, cz)),
+            amplitude_sin: self.amplitude.component_mul(&Vec3::new(sx, sy, sz)),
+            zero: self.is_zero(),
+        }
+    }
+}
+
+/// D(t) = bias + amplitude ∘ sin(ωt + φ) rewritten with sin(ωt + φ) =
+/// sin ωt cos φ + cos ωt sin φ: bias + (amplitude ∘ cos φ) sin ωt + (amplitude ∘ sin φ)
+/// cos ωt. Only sin ωt and cos ωt depend on time, and they are the same for every
+/// drone (ω is the swarm's), so a period's sines are taken once per tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DisturbanceWave {
+    /// Constant part of D per axis, rad/s².
+    pub bias: Vec3,
+    /// amplitude ∘ cos φ, rad/s².
+    pub amplitude_cos: Vec3,
+    /// amplitude ∘ sin φ, rad/s².
+    pub amplitude_sin: Vec3,
+    /// D is +0 at every t ([`AttitudeDisturbance::is_zero`]).
+    pub zero: bool,
+}
+
+impl DisturbanceWave {
+    /// D at a time whose (sin ωt, cos ωt) are `sin_cos`, rad/s².
+    #[inline]
+    pub fn at(&self, (s, c): (f64, f64)) -> Vec3 {
+        if self.zero {
+            // bias + 0 ∘ … is +0 with a +0 bias: skip the sum.
             return Vec3::zeros();
         }
-        let wave = Vec3::new(
-            (self.omega * t + self.phase.x).sin(),
-            (self.omega * t + self.phase.y).sin(),
-            (self.omega * t + self.phase.z).sin(),
+        self.bias + (self.amplitude_cos * s + self.amplitude_sin * c)
+    }
+}
+
+/// (sin ω t_j, cos ω t_j) at the stage times t_j of one period's RK4 substeps
+/// ([`crate::dynamics::quadrotor::stage_time`]), filled once per tick for all drones.
+#[derive(Debug, Clone, Default)]
+pub struct StageWaves {
+    values: Vec<(f64, f64)>,
+}
+
+impl StageWaves {
+    /// Fill for ω = `omega` and the period [t, t + dt] in `substeps` substeps.
+    pub fn fill(&mut self, omega: f64, t: f64, dt: f64, substeps: u32) {
+        let n = substeps.max(1);
+        let h = dt / f64::from(n);
+        self.values.clear();
+        self.values.extend(
+            (0..=2 * n as usize)
+                .map(|j| trig::sin_cos(omega * super::quadrotor::stage_time(t, h, j))),
         );
-        self.bias + self.amplitude.component_mul(&wave)
+    }
+
+    /// (sin, cos) of ω at stage time j.
+    #[inline]
+    pub fn get(&self, j: usize) -> (f64, f64) {
+        self.values[j]
     }
 }
 

@@ -23,7 +23,7 @@ pub mod rotors;
 pub mod turbulence;
 pub mod wake;
 
-pub use disturbance::{AttitudeDisturbance, OrnsteinUhlenbeck};
+pub use disturbance::{AttitudeDisturbance, DisturbanceWave, OrnsteinUhlenbeck, StageWaves};
 pub use quadrotor::{
     Actuation, AirInputs, Airframe, BodyState, Model, Quadrotor, QuadrotorParams,
     rotational_coupling, translational_accel,

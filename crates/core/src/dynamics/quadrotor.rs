@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use super::disturbance::AttitudeDisturbance;
 use super::rk4::Stage;
 use super::rotors::Rotors;
-use crate::Vec3;
+use crate::{Vec3, trig};
 
 /// State of one drone: position, velocity, Euler angles and Euler-angle rates.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -152,6 +152,15 @@ pub struct Actuation {
     pub accel: Vec3,
 }
 
+/// The time of stage `j` of a period from `t` in substeps of length `h`: the start
+/// t + k·h of substep k for j = 2k, its midpoint (t + k·h) + h/2 for j = 2k + 1. The
+/// end of substep k is the start of k + 1 (j = 2k + 2), the same bits.
+#[inline]
+pub fn stage_time(t: f64, h: f64, j: usize) -> f64 {
+    let start = t + h * (j / 2) as f64;
+    if j % 2 == 1 { start + 0.5 * h } else { start }
+}
+
 /// F(Θ,Ω) of docs/design.md §3, the gyroscopic coupling of the Euler-angle rates, rad/s²:
 /// (θ̇ψ̇ (J_y−J_z)/J_x, φ̇ψ̇ (J_z−J_x)/J_y, φ̇θ̇ (J_x−J_y)/J_z).
 ///
@@ -171,15 +180,33 @@ pub fn rotational_coupling(omega: Vec3, inertia: Vec3) -> Vec3 {
 ///
 /// `thrust` T in N, `mass` m in kg, `gravity` g in m/s², `theta` = (φ, θ, ψ) in rad.
 pub fn translational_accel(thrust: f64, mass: f64, gravity: f64, theta: Vec3) -> Vec3 {
-    let (s_phi, c_phi) = theta.x.sin_cos();
-    let (s_theta, c_theta) = theta.y.sin_cos();
-    let (s_psi, c_psi) = theta.z.sin_cos();
+    let (s_phi, c_phi) = trig::sin_cos(theta.x);
+    let (s_theta, c_theta) = trig::sin_cos(theta.y);
+    let (s_psi, c_psi) = trig::sin_cos(theta.z);
     let specific = thrust / mass;
     Vec3::new(
         specific * (c_phi * s_theta * c_psi + s_phi * s_psi),
         specific * (c_phi * s_theta * s_psi - s_phi * c_psi),
         specific * c_phi * c_theta - gravity,
     )
+}
+
+/// An actuation as the derivative uses it over the stages it is held
+/// ([`Quadrotor::step`]).
+#[derive(Debug, Clone, Copy)]
+struct Held {
+    /// T/m, m/s².
+    specific_thrust: f64,
+    /// g, m/s².
+    gravity: f64,
+    /// U^Θ ∘ J⁻¹, rad/s².
+    angular: Vec3,
+    /// ((J_y−J_z)/J_x, (J_z−J_x)/J_y, (J_x−J_y)/J_z) of F(Θ,Ω).
+    coupling: Vec3,
+    /// The point-mass model's U^P + wind, m/s².
+    accel: Vec3,
+    /// The wind acceleration, m/s².
+    wind_accel: Vec3,
 }
 
 /// What an airframe adds to the paper's body (docs/air.md §4): drag against the air
@@ -251,7 +278,7 @@ impl Quadrotor {
     ///
     /// The actuation is clamped ([`Quadrotor::clamp`]) and, with the wind acceleration
     /// `wind_accel` (m/s², world frame), held constant over the period; D(t) is evaluated
-    /// at every RK4 stage time. The period is split into `substeps` classic RK4 steps
+    /// at every RK4 stage time ([`stage_time`]). The period is split into `substeps` classic RK4 steps
     /// (0 is treated as 1). After each substep the ground plane z = 0 is enforced: if
     /// z < 0 then z = 0, and if the body was moving down its velocity is zeroed (a landed
     /// drone stays put and lifts off once its thrust exceeds its weight). With the motors
@@ -270,6 +297,26 @@ impl Quadrotor {
     ) {
         debug_assert!(substeps >= 1, "physics_substeps must be ≥ 1");
         debug_assert!(dt >= 0.0, "negative control period {dt}");
+        let h = dt / f64::from(substeps.max(1));
+        self.step_staged(state, act, wind_accel, dt, substeps, |j| {
+            disturbance.at(stage_time(t, h, j))
+        });
+    }
+
+    /// [`Quadrotor::step`] with D(t) given at the period's stage times: `d(j)` is D at
+    /// [`stage_time`] j (0 ..= 2 · substeps), each asked once. The plant gives D from
+    /// sines it takes once per tick for all drones ([`super::disturbance::StageWaves`]).
+    pub fn step_staged(
+        &self,
+        state: &mut BodyState,
+        act: &Actuation,
+        wind_accel: Vec3,
+        dt: f64,
+        substeps: u32,
+        d: impl Fn(usize) -> Vec3,
+    ) {
+        debug_assert!(substeps >= 1, "physics_substeps must be ≥ 1");
+        debug_assert!(dt >= 0.0, "negative control period {dt}");
         let applied = self.clamp(act);
         let n = substeps.max(1);
         let h = dt / f64::from(n);
@@ -277,16 +324,17 @@ impl Quadrotor {
             state.theta = Vec3::zeros();
             state.omega = Vec3::zeros();
         }
-        let deriv = |d: Vec3, s: &BodyState| self.derivative(s, &applied, wind_accel, d);
-        // D(t) at the three stage times of a substep, each evaluated once (k2 and k3
-        // share the midpoint); the point-mass model has no attitude to disturb.
-        let d_at = |time: f64| match self.model {
+        let held = self.held(&applied, wind_accel);
+        let deriv = |d: Vec3, s: &BodyState| self.derivative(s, &held, d);
+        // The point-mass model has no attitude to disturb.
+        let d_at = |j: usize| match self.model {
             Model::PointMass => Vec3::zeros(),
-            Model::EulerSixDof => disturbance.at(time),
+            Model::EulerSixDof => d(j),
         };
-        for k in 0..n {
-            let t0 = t + h * f64::from(k);
-            let (d0, d_mid, d1) = (d_at(t0), d_at(t0 + 0.5 * h), d_at(t0 + h));
+        // A substep's end is the next one's start: D there is taken once.
+        let mut d0 = d_at(0);
+        for k in 0..n as usize {
+            let (d_mid, d1) = (d_at(2 * k + 1), d_at(2 * k + 2));
             let x = super::rk4::step(&state.vectors(), h, |stage, x| {
                 let d = match stage {
                     Stage::Start => d0,
@@ -297,6 +345,7 @@ impl Quadrotor {
             });
             *state = BodyState::of_vectors(&x);
             self.enforce_ground(state, &applied);
+            d0 = d1;
         }
     }
 
@@ -319,10 +368,9 @@ impl Quadrotor {
         rotors: &mut [f64; 4],
         act: &Actuation,
         air: &AirInputs,
-        disturbance: &AttitudeDisturbance,
-        t: f64,
         dt: f64,
         substeps: u32,
+        d: impl Fn(usize) -> Vec3,
     ) -> [f64; 4] {
         let applied = self.clamp(act);
         let n = substeps.max(1);
@@ -333,14 +381,14 @@ impl Quadrotor {
         }
         let command = frame.rotors.map(|r| r.mix(applied.thrust, applied.moments));
         let factors = frame.rotors.map(|r| r.lag_factors(h)).unwrap_or((0.0, 0.0));
-        let d_at = |time: f64| match self.model {
+        let d_at = |j: usize| match self.model {
             Model::PointMass => Vec3::zeros(),
-            Model::EulerSixDof => disturbance.at(time),
+            Model::EulerSixDof => d(j),
         };
         let mut mean = [0.0; 4];
-        for k in 0..n {
-            let t0 = t + h * f64::from(k);
-            let (d0, d_mid, d1) = (d_at(t0), d_at(t0 + 0.5 * h), d_at(t0 + h));
+        let mut d0 = d_at(0);
+        for k in 0..n as usize {
+            let (d_mid, d1) = (d_at(2 * k + 1), d_at(2 * k + 2));
             let acting = match (frame.rotors, command) {
                 (Some(r), Some(cmd)) => {
                     let avg = Rotors::lag(rotors, &cmd, factors);
@@ -356,6 +404,7 @@ impl Quadrotor {
                 }
                 _ => applied,
             };
+            let held = self.held(&acting, air.wind_accel);
             let x = super::rk4::step(&state.vectors(), h, |stage, x| {
                 let d = match stage {
                     Stage::Start => d0,
@@ -363,7 +412,7 @@ impl Quadrotor {
                     Stage::End => d1,
                 };
                 let s = BodyState::of_vectors(x);
-                let mut dx = self.derivative(&s, &acting, air.wind_accel, d);
+                let mut dx = self.derivative(&s, &held, d);
                 dx.v += air.force / self.params.mass;
                 if let Some(drag) = frame.drag {
                     dx.v -= drag.component_mul(&(s.v - air.velocity)) / self.params.mass;
@@ -372,6 +421,7 @@ impl Quadrotor {
             });
             *state = BodyState::of_vectors(&x);
             self.enforce_ground(state, &applied);
+            d0 = d1;
         }
         if frame.rotors.is_none() {
             mean = [applied.thrust / 4.0; 4];
@@ -379,31 +429,56 @@ impl Quadrotor {
         mean
     }
 
-    /// Time derivative of the state under the (already clamped) actuation and the
-    /// attitude disturbance `disturbance` = D(t), rad/s².
-    fn derivative(
-        &self,
-        s: &BodyState,
-        act: &Actuation,
-        wind_accel: Vec3,
-        disturbance: Vec3,
-    ) -> BodyState {
+    /// What the derivative needs of a (clamped) actuation, computed once for every
+    /// stage it is held over.
+    fn held(&self, act: &Actuation, wind_accel: Vec3) -> Held {
         let q = &self.params;
+        let j = q.inertia;
+        Held {
+            specific_thrust: act.thrust / q.mass,
+            gravity: q.gravity,
+            angular: act.moments.component_div(&j),
+            coupling: Vec3::new((j.y - j.z) / j.x, (j.z - j.x) / j.y, (j.x - j.y) / j.z),
+            accel: act.accel + wind_accel,
+            wind_accel,
+        }
+    }
+
+    /// Time derivative of the state under the held actuation and the attitude
+    /// disturbance `disturbance` = D(t), rad/s².
+    #[inline(always)]
+    fn derivative(&self, s: &BodyState, held: &Held, disturbance: Vec3) -> BodyState {
         match self.model {
             Model::PointMass => BodyState {
                 p: s.v,
-                v: act.accel + wind_accel,
+                v: held.accel,
                 theta: Vec3::zeros(),
                 omega: Vec3::zeros(),
             },
-            Model::EulerSixDof => BodyState {
-                p: s.v,
-                v: translational_accel(act.thrust, q.mass, q.gravity, s.theta) + wind_accel,
-                theta: s.omega,
-                omega: rotational_coupling(s.omega, q.inertia)
-                    + act.moments.component_div(&q.inertia)
-                    + disturbance,
-            },
+            Model::EulerSixDof => {
+                let ([s_phi, s_theta, s_psi], [c_phi, c_theta, c_psi]) =
+                    trig::sin_cos3([s.theta.x, s.theta.y, s.theta.z]);
+                let f = held.specific_thrust;
+                let w = s.omega;
+                BodyState {
+                    p: s.v,
+                    // translational_accel + wind, with T/m taken once a period.
+                    v: Vec3::new(
+                        f * (c_phi * s_theta * c_psi + s_phi * s_psi),
+                        f * (c_phi * s_theta * s_psi - s_phi * c_psi),
+                        f * c_phi * c_theta - held.gravity,
+                    ) + held.wind_accel,
+                    theta: w,
+                    // F(Θ,Ω) (rotational_coupling with its inertia ratios taken once)
+                    // + U/J + D.
+                    omega: Vec3::new(
+                        w.y * w.z * held.coupling.x,
+                        w.x * w.z * held.coupling.y,
+                        w.x * w.y * held.coupling.z,
+                    ) + held.angular
+                        + disturbance,
+                }
+            }
         }
     }
 

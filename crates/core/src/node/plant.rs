@@ -8,7 +8,9 @@
 
 use crate::Vec3;
 use crate::dynamics::air::Air;
-use crate::dynamics::disturbance::{AttitudeDisturbance, OrnsteinUhlenbeck};
+use crate::dynamics::disturbance::{
+    AttitudeDisturbance, DisturbanceWave, OrnsteinUhlenbeck, StageWaves,
+};
 use crate::dynamics::energy::{Battery, BatteryConfig};
 use crate::dynamics::quadrotor::{Actuation, AirInputs, Airframe, BodyState, Quadrotor};
 use crate::faults::FaultSchedule;
@@ -53,6 +55,12 @@ pub struct Plant {
     wind_mean: Vec3,
     gust_model: OrnsteinUhlenbeck,
     disturbances: Vec<AttitudeDisturbance>,
+    /// Each disturbance's time-independent parts.
+    waves: Vec<DisturbanceWave>,
+    /// The swarm's ω of D(t), rad/s.
+    omega: f64,
+    /// sin and cos of ω t at this period's stage times, once per tick for all drones.
+    stage_waves: StageWaves,
     faults: FaultSchedule,
     on_loss: OnDroneLoss,
     /// Bodies still in the world (false once a lost drone is `remove`d).
@@ -74,7 +82,7 @@ impl Plant {
         let params = swarm.drone.quadrotor();
         let seed = swarm.seed;
         let dist = &swarm.disturbance;
-        let disturbances = (0..n)
+        let disturbances: Vec<AttitudeDisturbance> = (0..n)
             .map(|i| {
                 let mut phase = Vec3::zeros();
                 if dist.random_phase {
@@ -134,6 +142,9 @@ impl Plant {
                 sigma: v3(swarm.wind.gust_sigma),
                 tau: swarm.wind.gust_tau_s,
             },
+            waves: disturbances.iter().map(AttitudeDisturbance::wave).collect(),
+            omega: std::f64::consts::TAU * dist.frequency_hz,
+            stage_waves: StageWaves::default(),
             disturbances,
             faults: FaultSchedule::new(&swarm.faults, seed),
             on_loss: swarm.on_drone_loss,
@@ -447,6 +458,8 @@ impl Plant {
     /// the bits are those of the sequential loop.
     pub fn step_on(&mut self, commands: &[Command], pool: Option<&rayon::ThreadPool>) {
         let wakes = self.rebuild_wakes();
+        self.stage_waves
+            .fill(self.omega, self.time(), self.dt, self.substeps);
         let period = BodyPeriod {
             airframe: &self.airframe,
             air: self.air.as_ref(),
@@ -464,7 +477,8 @@ impl Plant {
             wind_mean: self.wind_mean,
             gust_model: &self.gust_model,
             gust_factors: self.gust_model.factors(self.dt),
-            disturbances: &self.disturbances,
+            waves: &self.waves,
+            stage_waves: &self.stage_waves,
             faults: &self.faults,
             seed: self.seed,
             tick: self.tick,
@@ -603,7 +617,8 @@ struct BodyPeriod<'a> {
     gust_model: &'a OrnsteinUhlenbeck,
     /// The gust's step factors for dt (None: no gusts), once per tick.
     gust_factors: Option<(f64, f64)>,
-    disturbances: &'a [AttitudeDisturbance],
+    waves: &'a [DisturbanceWave],
+    stage_waves: &'a StageWaves,
     faults: &'a FaultSchedule,
     seed: u64,
     tick: u64,
@@ -639,16 +654,11 @@ impl BodyPeriod<'_> {
             }
         };
         let wind = self.wind_mean + aux.gust + v3(self.faults.gust(i, self.tick));
+        let wave = &self.waves[i];
+        let d = |j: usize| wave.at(self.stage_waves.get(j));
         if self.airframe.is_bare() && self.air.is_none() {
-            self.quad.step(
-                body,
-                &act,
-                wind,
-                &self.disturbances[i],
-                self.t,
-                self.dt,
-                self.substeps,
-            );
+            self.quad
+                .step_staged(body, &act, wind, self.dt, self.substeps, d);
         } else {
             let mut air = AirInputs {
                 wind_accel: wind,
@@ -673,10 +683,9 @@ impl BodyPeriod<'_> {
                 &mut aux.rotors,
                 &act,
                 &air,
-                &self.disturbances[i],
-                self.t,
                 self.dt,
                 self.substeps,
+                d,
             );
             aux.thrust = rotors.iter().sum();
             if let (Some(cfg), Some(r)) = (self.battery, self.airframe.rotors)
