@@ -15,4 +15,4 @@ pub mod sensing;
 pub use board::ShareBoard;
 pub use drone::DroneNode;
 pub use params::SwarmParams;
-pub use plant::Plant;
+pub use plant::{Plant, PlantView};

@@ -230,6 +230,17 @@ impl Plant {
         &self.alive
     }
 
+    /// The plant's world as sinks read it ([`PlantView`]).
+    pub fn view(&self) -> PlantView<'_> {
+        PlantView {
+            alive: &self.alive,
+            present: &self.present,
+            obstacles: &self.obstacles,
+            perception: &self.perception,
+            disturbances: &self.disturbances,
+        }
+    }
+
     /// The obstacles of the world.
     pub fn obstacles(&self) -> &[Cylinder] {
         &self.obstacles
@@ -457,9 +468,31 @@ impl Plant {
     /// body's period depends only on its own state, command and keyed random draws, so
     /// the bits are those of the sequential loop.
     pub fn step_on(&mut self, commands: &[Command], pool: Option<&rayon::ThreadPool>) {
+        self.step_beside(commands, pool, |_| ());
+    }
+
+    /// [`Plant::step_on`], running `beside` on the plant as it was before the step
+    /// ([`PlantView`]) while the bodies integrate: on the pool the two go side by side
+    /// (the flight's metrics, hash and log take no time of their own), without one
+    /// `beside` runs first. Nothing `beside` reads is written by the integration, so
+    /// what it sees, and the bodies' bits, are the same either way.
+    pub fn step_beside<R: Send>(
+        &mut self,
+        commands: &[Command],
+        pool: Option<&rayon::ThreadPool>,
+        beside: impl FnOnce(PlantView<'_>) -> R + Send,
+    ) -> R {
         let wakes = self.rebuild_wakes();
         self.stage_waves
             .fill(self.omega, self.time(), self.dt, self.substeps);
+        let view = PlantView {
+            alive: &self.alive,
+            present: &self.present,
+            obstacles: &self.obstacles,
+            perception: &self.perception,
+            disturbances: &self.disturbances,
+        };
+        // (`self.view()` would borrow all of `self`; the bodies are written below.)
         let period = BodyPeriod {
             airframe: &self.airframe,
             air: self.air.as_ref(),
@@ -487,22 +520,32 @@ impl Plant {
             substeps: self.substeps,
             commands,
         };
-        match pool {
-            None => self
-                .bodies
-                .iter_mut()
-                .zip(self.aux.iter_mut())
-                .enumerate()
-                .for_each(|(i, (b, x))| period.integrate(i, b, x)),
-            Some(pool) => pool.install(|| {
-                self.bodies
-                    .par_iter_mut()
-                    .zip(self.aux.par_iter_mut())
+        let (bodies, aux) = (&mut self.bodies, &mut self.aux);
+        let out = match pool {
+            None => {
+                let out = beside(view);
+                bodies
+                    .iter_mut()
+                    .zip(aux.iter_mut())
                     .enumerate()
-                    .with_min_len(MIN_BODIES_PER_TASK)
                     .for_each(|(i, (b, x))| period.integrate(i, b, x));
+                out
+            }
+            Some(pool) => pool.install(|| {
+                rayon::join(
+                    || beside(view),
+                    || {
+                        bodies
+                            .par_iter_mut()
+                            .zip(aux.par_iter_mut())
+                            .enumerate()
+                            .with_min_len(MIN_BODIES_PER_TASK)
+                            .for_each(|(i, (b, x))| period.integrate(i, b, x))
+                    },
+                )
+                .0
             }),
-        }
+        };
         if wakes {
             for (t, x) in self.thrusts.iter_mut().zip(&self.aux) {
                 *t = x.thrust;
@@ -511,6 +554,7 @@ impl Plant {
         self.tick += 1;
         self.rebuild_perception();
         self.sense();
+        out
     }
 
     /// What the batteries have given so far (None without a battery model).
@@ -550,6 +594,44 @@ impl Plant {
     }
 
     /// The attitude disturbance D_i(t) acting on drone `i` at time `t`, rad/s².
+    pub fn disturbance(&self, i: usize, t: f64) -> Vec3 {
+        self.disturbances[i].at(t)
+    }
+}
+
+/// What a [`Plant`] shows of itself while its bodies integrate
+/// ([`Plant::step_beside`]): its world before the step.
+#[derive(Debug, Clone, Copy)]
+pub struct PlantView<'a> {
+    alive: &'a [bool],
+    present: &'a [bool],
+    obstacles: &'a [Cylinder],
+    perception: &'a SpatialGrid,
+    disturbances: &'a [AttitudeDisturbance],
+}
+
+impl PlantView<'_> {
+    /// [`Plant::alive`].
+    pub fn alive(&self) -> &[bool] {
+        self.alive
+    }
+
+    /// [`Plant::present`].
+    pub fn present(&self) -> &[bool] {
+        self.present
+    }
+
+    /// [`Plant::obstacles`].
+    pub fn obstacles(&self) -> &[Cylinder] {
+        self.obstacles
+    }
+
+    /// [`Plant::perception_grid`]: the present bodies before the step.
+    pub fn perception_grid(&self) -> &SpatialGrid {
+        self.perception
+    }
+
+    /// [`Plant::disturbance`].
     pub fn disturbance(&self, i: usize, t: f64) -> Vec3 {
         self.disturbances[i].at(t)
     }

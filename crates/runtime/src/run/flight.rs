@@ -266,21 +266,26 @@ impl Flight {
                 &mut positions,
                 &mut desired,
             );
-            self.hash.tick(k, self.plant.alive(), &states, &commands);
             self.note_navigation(k, &commands, &positions, &mut nav)?;
-            let view = TickView {
-                tick: k,
-                t_s: t,
-                plant: &self.plant,
-                frames: &frames,
-                states: &states,
-                commands: &commands,
-                positions: &positions,
-                desired: &desired,
-                alive: self.plant.alive(),
-            };
-            self.sinks.tick(&view)?;
-            self.plant.step_on(&commands, pool.as_deref());
+            // The hash and the sinks (metrics, log, show check) read the tick while the
+            // bodies integrate beside them (`Plant::step_beside`).
+            let (sinks, hash) = (&mut self.sinks, &mut self.hash);
+            let (frames, states, commands_ref) = (&frames, &states, &commands);
+            let (positions_ref, desired_ref) = (&positions, &desired);
+            self.plant.step_beside(&commands, pool.as_deref(), |plant| {
+                hash.tick(k, plant.alive(), states, commands_ref);
+                sinks.tick(&TickView {
+                    tick: k,
+                    t_s: t,
+                    plant,
+                    frames,
+                    states,
+                    commands: commands_ref,
+                    positions: positions_ref,
+                    desired: desired_ref,
+                    alive: plant.alive(),
+                })
+            })?;
             progress(k + 1, self.ticks);
         }
         link.finish(self.ticks, self.plant.alive())?;

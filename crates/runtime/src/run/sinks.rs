@@ -21,7 +21,7 @@ use swarmshow_core::Vec3;
 use swarmshow_core::faults::Fault;
 use swarmshow_core::metrics::FlightMetrics;
 use swarmshow_core::msg::{Command, SensorFrame, StateVector};
-use swarmshow_core::node::Plant;
+use swarmshow_core::node::PlantView;
 use swarmshow_core::workers::Workers;
 use swarmshow_transport::Layout;
 
@@ -39,9 +39,9 @@ pub struct TickView<'a> {
     pub tick: u64,
     /// Its time t = k·dt, s.
     pub t_s: f64,
-    /// The plant, not yet stepped: bodies, liveness, obstacles, perception grid,
-    /// disturbances.
-    pub plant: &'a Plant,
+    /// The plant, not yet stepped (its bodies integrate while the sinks run): liveness,
+    /// obstacles, perception grid, disturbances.
+    pub plant: PlantView<'a>,
     /// The frames sent this tick, one per live drone in id order (spares' takeovers
     /// stamped).
     pub frames: &'a [SensorFrame],
@@ -78,9 +78,10 @@ pub struct FlightEnd<'a> {
 /// in its `tick` is handed to every sink's `event` right after that `tick` returns, so
 /// a recorder placed after the metrics writes it in the tick it happened, before the
 /// tick's frame. After the last tick, [`finish`](Self::finish) of each sink in order,
-/// each completing the summary the earlier ones left.
-pub trait FlightSink {
-    /// One tick, after the drones answered and before the plant steps; push into
+/// each completing the summary the earlier ones left. A sink is `Send`: in the
+/// parallel layout its `tick` runs on a worker while the bodies integrate.
+pub trait FlightSink: Send {
+    /// One tick, after the drones answered, while the plant steps; push into
     /// `raised` any event it finds.
     fn tick(&mut self, tick: &TickView<'_>, raised: &mut Vec<Event>) -> Result<(), RunError>;
 
