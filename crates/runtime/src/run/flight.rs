@@ -272,20 +272,21 @@ impl Flight {
             let (sinks, hash) = (&mut self.sinks, &mut self.hash);
             let (frames, states, commands_ref) = (&frames, &states, &commands);
             let (positions_ref, desired_ref) = (&positions, &desired);
-            self.plant.step_beside(&commands, pool.as_deref(), |plant| {
-                hash.tick(k, plant.alive(), states, commands_ref);
-                sinks.tick(&TickView {
-                    tick: k,
-                    t_s: t,
-                    plant,
-                    frames,
-                    states,
-                    commands: commands_ref,
-                    positions: positions_ref,
-                    desired: desired_ref,
-                    alive: plant.alive(),
-                })
-            })?;
+            self.plant
+                .step_beside(&commands, pool.as_deref(), |plant| {
+                    hash.tick(k, plant.alive(), states, commands_ref);
+                    sinks.tick(&TickView {
+                        tick: k,
+                        t_s: t,
+                        plant,
+                        frames,
+                        states,
+                        commands: commands_ref,
+                        positions: positions_ref,
+                        desired: desired_ref,
+                        alive: plant.alive(),
+                    })
+                })?;
             progress(k + 1, self.ticks);
         }
         link.finish(self.ticks, self.plant.alive())?;
