@@ -181,6 +181,20 @@ mod tests {
             .args(["-c", "sleep 30; :", "--run", &run])
             .spawn()
             .expect("sleep");
+        // Until the child has exec'd, its command line is this test binary's: wait for
+        // `--run` to show (a loaded machine can take a while), at most 10 s.
+        let cmdline = PathBuf::from(format!("/proc/{}/cmdline", child.id()));
+        let started = std::time::Instant::now();
+        while !std::fs::read(&cmdline)
+            .map(|c| c.split(|b| *b == 0).any(|a| a == run.as_bytes()))
+            .unwrap_or(false)
+        {
+            assert!(
+                started.elapsed() < std::time::Duration::from_secs(10),
+                "the child never showed `--run {run}`"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
         let found = clean(None, Some(&run), false).expect("clean");
         let _ = child.kill();
         let _ = child.wait();
