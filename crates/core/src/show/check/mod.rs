@@ -641,6 +641,8 @@ type ViolationKey = (u64, &'static str, [u32; 2]);
 
 fn build_report(show: &dyn ShowFrames, limits: &Limits, s: &Schedule, acc: Acc) -> Report {
     let name = |i: u32| show.name(i as usize);
+    // Asked once: a designed show finds it by looking at every drone.
+    let ground_m = show.ground_m();
     let peak = |slot: usize| {
         let p = acc.peaks[slot];
         (
@@ -674,7 +676,7 @@ fn build_report(show: &dyn ShowFrames, limits: &Limits, s: &Schedule, acc: Acc) 
                 worst: run.worst,
                 t_worst_s: s.time(run.worst_frame),
                 limit: match kind {
-                    Kind::BelowGround => show.ground_m().unwrap_or(0.0),
+                    Kind::BelowGround => ground_m.unwrap_or(0.0),
                     _ => kind.limit(limits),
                 },
                 frames: run.frames,
@@ -724,7 +726,7 @@ fn build_report(show: &dyn ShowFrames, limits: &Limits, s: &Schedule, acc: Acc) 
         fps: s.fps,
         frames: s.frames(),
         limits: limits.clone(),
-        ground_m: show.ground_m(),
+        ground_m,
         rounding_m: show.rounding_m(),
         min_distance_m: acc.closest.map(|c| c.d),
         min_distance_pair: acc.closest.map(|c| [name(c.i), name(c.j)]),

@@ -315,6 +315,10 @@ fn norm3(v: &Vec3) -> f64 {
 pub(super) struct Worker<'a> {
     show: &'a dyn ShowFrames,
     limits: &'a Limits,
+    /// The show's [`ShowFrames::rounding_m`] and [`ShowFrames::ground_m`], asked once:
+    /// a designed show finds them by looking at every drone.
+    rounding_m: f64,
+    ground_m: Option<f64>,
     kin: Vec<Kinematics>,
     pos: Vec<Vec3>,
     grid: SpatialGrid,
@@ -333,6 +337,8 @@ impl<'a> Worker<'a> {
         Self {
             show,
             limits,
+            rounding_m: show.rounding_m(),
+            ground_m: show.ground_m(),
             kin: vec![Kinematics::default(); drones],
             pos: Vec::with_capacity(drones),
             grid: SpatialGrid::new(),
@@ -353,7 +359,7 @@ impl<'a> Worker<'a> {
 
     fn per_drone(&mut self, frame: u64) {
         let l = self.limits;
-        let q = self.show.rounding_m();
+        let q = self.rounding_m;
         let [max_alt, max_xy, max_up, max_down, max_acc] = [
             Kind::MaxAltitude,
             Kind::MaxSpeedXy,
@@ -363,8 +369,7 @@ impl<'a> Worker<'a> {
         ]
         .map(|k| k.threshold(l, q));
         let ground = self
-            .show
-            .ground_m()
+            .ground_m
             .map(|g| g - super::GROUND_TOLERANCE_M - super::rounding_slack("below_ground", q));
         let acc = &mut self.acc;
         for (i, k) in self.kin.iter().enumerate() {
@@ -429,7 +434,7 @@ impl<'a> Worker<'a> {
 
     fn distances(&mut self, frame: u64) {
         let limit = self.limits.min_distance_m;
-        let too_close = Kind::MinDistance.threshold(self.limits, self.show.rounding_m());
+        let too_close = Kind::MinDistance.threshold(self.limits, self.rounding_m);
         let nav = self.limits.min_nav_altitude_m;
         self.pos.clear();
         self.pos.extend(self.kin.iter().map(|k| k.p));
@@ -505,7 +510,7 @@ impl<'a> Worker<'a> {
         if l.downwash_depth_m == 0.0 {
             return;
         }
-        let (radius, depth) = super::wake_thresholds(l, self.show.rounding_m());
+        let (radius, depth) = super::wake_thresholds(l, self.rounding_m);
         if !(radius > 0.0 && depth > 0.0) {
             return;
         }
