@@ -79,6 +79,9 @@ pub struct SpatialGrid {
     /// Per cell, the cells of its 3 × 3 neighbour columns: for column (dx, dy) in
     /// [`NEAR_COLUMNS`] order, the range of cell indices with keys (x+dx, y+dy, z−1..=z+1).
     columns: Vec<[(u32, u32); 9]>,
+    /// Whether `cell_of` and `columns` belong to the last rebuild
+    /// ([`SpatialGrid::rebuild`], not [`SpatialGrid::rebuild_for_pairs`]).
+    indexed: bool,
 }
 
 /// The 9 columns (dx, dy) around a cell, in the order `for_each_near` visits them.
@@ -103,15 +106,27 @@ impl SpatialGrid {
     /// Rebins `points` for queries of radius `radius` (metres, inclusive), keeping the
     /// points whose index passes `include` and whose coordinates are all finite. A
     /// negative or NaN radius makes every query empty; an infinite one puts every point
-    /// in one cell (all pairs).
+    /// in one cell (all pairs). Also indexes each point's neighbour cells for
+    /// [`SpatialGrid::for_each_near_point`].
     ///
     /// Indices are `u32`; points beyond index `u32::MAX` are ignored.
-    pub fn rebuild(
+    pub fn rebuild(&mut self, points: &[Vec3], radius: f64, include: impl FnMut(usize) -> bool) {
+        self.rebuild_for_pairs(points, radius, include);
+        self.index_neighbours();
+    }
+
+    /// [`SpatialGrid::rebuild`] without the per-point neighbour index: the same pairs,
+    /// near points and cells, for a caller that never asks around its own points (the
+    /// index costs more than the rest of a rebuild when most cells hold one point).
+    /// [`SpatialGrid::for_each_near_point`] still gives the same calls, by searching the
+    /// point's cell first.
+    pub fn rebuild_for_pairs(
         &mut self,
         points: &[Vec3],
         radius: f64,
         mut include: impl FnMut(usize) -> bool,
     ) {
+        self.indexed = false;
         let n = points.len().min(u32::MAX as usize);
         self.radius = radius;
         let mut max_abs = 0.0f64;
@@ -170,6 +185,12 @@ impl SpatialGrid {
             });
             start = end;
         }
+    }
+
+    /// The index [`SpatialGrid::for_each_near_point`] reads: each point's cell and,
+    /// per cell, its neighbour columns.
+    fn index_neighbours(&mut self) {
+        let n = self.order.len();
         self.cell_of.clear();
         self.cell_of.resize(n, u32::MAX);
         for (ci, c) in self.cells.iter().enumerate() {
@@ -199,6 +220,7 @@ impl SpatialGrid {
             }
             self.columns.push(ranges);
         }
+        self.indexed = true;
     }
 
     /// The side of the grid's cells, metres (at least the radius).
@@ -336,6 +358,29 @@ impl SpatialGrid {
     /// the point's cell and its neighbour columns were found when the grid was built.
     /// Nothing when point `i` is not in the grid.
     pub fn for_each_near_point(&self, points: &[Vec3], i: usize, mut f: impl FnMut(u32, f64)) {
+        if !self.indexed {
+            // Built for pairs: the point is in the grid when its cell lists it, and its
+            // neighbour columns are then those the search visits.
+            let Some(q) = points.get(i).filter(|q| is_finite(q)) else {
+                return;
+            };
+            let kq = [
+                key(q.x, self.cell),
+                key(q.y, self.cell),
+                key(q.z, self.cell),
+            ];
+            let c = self.cells.partition_point(|c| c.key < kq);
+            let listed = self.cells.get(c).is_some_and(|c| {
+                c.key == kq
+                    && self.order[c.start as usize..c.end as usize]
+                        .iter()
+                        .any(|&(_, j)| j as usize == i)
+            });
+            if listed {
+                self.for_each_near(q, f);
+            }
+            return;
+        }
         let r = self.radius;
         let Some(&ci) = self.cell_of.get(i) else {
             return;
@@ -472,22 +517,35 @@ mod tests {
         }
 
         /// Property "near a grid point == near its position": the precomputed
-        /// neighbour columns give the same calls, in the same order, as the search, for
-        /// every point (in the grid or filtered out), also far from the origin.
+        /// neighbour columns (or, after `rebuild_for_pairs`, the search of the point's
+        /// cell) give the same calls, in the same order, as the search, for every point
+        /// (in the grid or filtered out), also far from the origin; and both rebuilds
+        /// give the same pairs.
         #[test]
         fn near_point_equals_near_query((points, r) in cloud(), off in prop_oneof![Just(0.0), Just(-3e9), Just(7e17)]) {
             let moved: Vec<Vec3> = points.iter().map(|p| p + Vec3::new(off, -off, off * 0.5)).collect();
-            let mut grid = SpatialGrid::new();
-            grid.rebuild(&moved, r, |i| i % 4 != 3);
-            for (i, p) in moved.iter().enumerate() {
-                let mut by_point = Vec::new();
-                grid.for_each_near_point(&moved, i, |j, d| by_point.push((j, d)));
-                let mut by_query = Vec::new();
-                if i % 4 != 3 {
-                    grid.for_each_near(p, |j, d| by_query.push((j, d)));
+            let mut pairs = Vec::new();
+            for indexed in [true, false] {
+                let mut grid = SpatialGrid::new();
+                if indexed {
+                    grid.rebuild(&moved, r, |i| i % 4 != 3);
+                } else {
+                    grid.rebuild_for_pairs(&moved, r, |i| i % 4 != 3);
                 }
-                prop_assert_eq!(by_point, by_query, "point {}", i);
+                for (i, p) in moved.iter().enumerate() {
+                    let mut by_point = Vec::new();
+                    grid.for_each_near_point(&moved, i, |j, d| by_point.push((j, d)));
+                    let mut by_query = Vec::new();
+                    if i % 4 != 3 {
+                        grid.for_each_near(p, |j, d| by_query.push((j, d)));
+                    }
+                    prop_assert_eq!(by_point, by_query, "point {} (indexed: {})", i, indexed);
+                }
+                let mut out = Vec::new();
+                grid.pairs(&mut out);
+                pairs.push(out);
             }
+            prop_assert_eq!(&pairs[0], &pairs[1]);
         }
 
         /// Property "near query == brute force" for query points in and around the cloud.

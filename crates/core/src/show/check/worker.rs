@@ -461,7 +461,7 @@ impl<'a> Worker<'a> {
         let mut r = self.hint.unwrap_or(limit).clamp(limit, target);
         let pos = &self.pos;
         loop {
-            self.grid.rebuild(pos, r, |i| eligible(&pos[i]));
+            self.grid.rebuild_for_pairs(pos, r, |i| eligible(&pos[i]));
             let mut close = 0u64;
             let mut best: Option<Closest> = None;
             let pair_runs = &mut self.acc.pair_runs;
@@ -522,7 +522,7 @@ impl<'a> Worker<'a> {
         let kin = &self.kin;
         let query = std::f64::consts::SQRT_2 * l.downwash_radius_m * (1.0 + 1e-12);
         self.wake_grid
-            .rebuild(&self.wake_pos, query, |i| eligible(&kin[i].p, nav));
+            .rebuild_for_pairs(&self.wake_pos, query, |i| eligible(&kin[i].p, nav));
         let runs = &mut self.acc.wake_runs;
         self.wake_grid.for_each_pair(|i, j, _| {
             if let Some((lower, upper, gap)) =

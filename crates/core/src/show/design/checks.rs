@@ -16,7 +16,7 @@ pub(super) fn check_spacing(
     let mut grid = crate::spatial::SpatialGrid::new();
     let mut pairs = Vec::new();
     let floor = lim.min_nav_altitude_m;
-    grid.rebuild(points, lim.min_distance_m, |i| points[i].z >= floor);
+    grid.rebuild_for_pairs(points, lim.min_distance_m, |i| points[i].z >= floor);
     grid.pairs(&mut pairs);
     // Points exactly d_min apart are allowed, whatever their last bit says.
     let bad = lim.min_distance_m * (1.0 - 1e-9);

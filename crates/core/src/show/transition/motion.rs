@@ -265,7 +265,9 @@ pub(super) fn scan(phase: &Phase, span: f64, keep: Keep, scratch: &mut Scratch) 
         // Drones just below the floor too: one can rise through it between samples
         // while close to another (pair_min applies the floor itself).
         let floor = keep.floor - v_peak * h;
-        scratch.grid.rebuild(pts, radius, |i| pts[i].z >= floor);
+        scratch
+            .grid
+            .rebuild_for_pairs(pts, radius, |i| pts[i].z >= floor);
         // A cell holding more drones than can stand d_min apart in it certainly has a
         // close pair: report the closest of its first `crowd` drones and do not list
         // this sample's pairs (a manual assignment through one point would otherwise
