@@ -169,26 +169,36 @@ impl Show {
 
     /// Sample every drone at `fps` (times rounded to whole milliseconds) from 0 to the
     /// end, plus the last instant when it is not on the grid: what a Skybrush export holds.
+    ///
+    /// Every drone's samples at once (about 35 bytes a sample: 1.7 GB for 10,000 drones
+    /// over 20 minutes at 4 fps); a writer that takes one drone at a time samples with
+    /// [`Self::sample_drone`] instead.
     pub fn to_samples(&self, fps: f64) -> Vec<SampledDrone> {
         let times = sample_times_ms(self.duration_s, fps);
-        self.drones
-            .iter()
-            .map(|d| SampledDrone {
-                name: d.name.clone(),
-                times_ms: times.clone(),
-                positions: times
-                    .iter()
-                    .map(|&ms| {
-                        let p = d.track.eval(ms as f64 / 1000.0).p;
-                        [p.x, p.y, p.z]
-                    })
-                    .collect(),
-                colours: times
-                    .iter()
-                    .map(|&ms| d.colour.at(ms as f64 / 1000.0))
-                    .collect(),
-            })
+        (0..self.drones.len())
+            .map(|i| self.sample_drone(i, &times))
             .collect()
+    }
+
+    /// Drone i's samples at `times_ms` (ms from the show's start, e.g.
+    /// [`sample_times_ms`]): one drone of [`Self::to_samples`].
+    pub fn sample_drone(&self, i: usize, times_ms: &[u64]) -> SampledDrone {
+        let d = &self.drones[i];
+        SampledDrone {
+            name: d.name.clone(),
+            times_ms: times_ms.to_vec(),
+            positions: times_ms
+                .iter()
+                .map(|&ms| {
+                    let p = d.track.eval(ms as f64 / 1000.0).p;
+                    [p.x, p.y, p.z]
+                })
+                .collect(),
+            colours: times_ms
+                .iter()
+                .map(|&ms| d.colour.at(ms as f64 / 1000.0))
+                .collect(),
+        }
     }
 
     /// Drone i's LED colour at `t`.

@@ -38,6 +38,9 @@
 //! rounded to millimetres with trailing zeros trimmed (`-2.5`, `-10`, `0.01`), one
 //! `\n` after every row. Write → read → write gives the same bytes, and read →
 //! write → read the same samples; the writer refuses anything the reader would refuse.
+//! A show too large to hold sampled ([`DroneSamples`], e.g. a [`ShowSamples`]) is
+//! written streaming: each drone is sampled, formatted and compressed into the archive
+//! in turn, a few drones per thread at once, giving the same bytes.
 //!
 //! **Static formation** (`Name,x_m,y_m,z_m,Red,Green,Blue`): one point per row, the
 //! header (a first row whose first cell starts with `name`) and the colour columns
@@ -59,7 +62,10 @@ mod write;
 
 pub use formation::{FORMATION_HEADER, FormationPoint, parse_formation_csv};
 pub use read::{parse_drone_csv, read_zip, read_zip_bytes, read_zip_bytes_with, read_zip_with};
-pub use write::{format_drone_csv, validate_drone, write_zip, zip_bytes};
+pub use write::{
+    DroneSamples, ShowSamples, format_drone_csv, validate_drone, validate_name, write_zip,
+    write_zip_streamed, write_zip_to, zip_bytes,
+};
 
 /// Result of this module's operations.
 pub type Result<T, E = SkybrushError> = std::result::Result<T, E>;

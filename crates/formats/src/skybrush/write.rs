@@ -1,15 +1,19 @@
 //! Writing a sampled show, deterministically: one drone's CSV, and the ZIP archive of them
-//! in memory or atomically to a file. The writer refuses anything the reader would refuse.
+//! in memory or atomically to a file, from samples in memory or streamed from a show one
+//! drone at a time ([`DroneSamples`]). The writer refuses anything the reader would refuse.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::{self, BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
+use swarmshow_core::show::{Show, sample_times_ms};
+use swarmshow_core::workers::Workers;
 use swarmshow_files::AtomicFile;
 
 use zip::write::SimpleFileOptions;
-use zip::{CompressionMethod, DateTime, System, ZipWriter};
+use zip::{CompressionMethod, DateTime, PreparedZipFile, System, ZipWriter};
 
 use super::{
     CSV_HEADER, DEFLATE_LEVEL, Limit, MAX_ABS_COORD_M, MAX_ENTRIES, MAX_ENTRY_BYTES,
@@ -85,39 +89,12 @@ fn push_drone_csv(out: &mut String, drone: &SampledDrone) {
 }
 
 /// Checks that a drone can be written and read back unchanged: a name that is a
-/// plain file name (not empty, no `/`, `\` or control characters, not starting
-/// with `.`, at most [`MAX_NAME_BYTES`]); at least one sample and at most
+/// plain file name ([`validate_name`]); at least one sample and at most
 /// [`MAX_ROWS`]; equally long vectors; strictly increasing times; finite
 /// coordinates within [`MAX_ABS_COORD_M`].
 pub fn validate_drone(drone: &SampledDrone) -> Result<()> {
-    let fail = |message: String| SkybrushError::InvalidDrone {
-        file: format!("{}.csv", drone.name),
-        name: drone.name.clone(),
-        message,
-    };
-    let name = &drone.name;
-    if name.is_empty() {
-        return Err(fail("the name is empty".into()));
-    }
-    if name.len() > MAX_NAME_BYTES {
-        return Err(fail(format!(
-            "the name is {} bytes, over the cap of {MAX_NAME_BYTES}",
-            name.len()
-        )));
-    }
-    if name.starts_with('.') {
-        return Err(fail(
-            "a name starting with `.` would be read as a hidden file".into(),
-        ));
-    }
-    if let Some(c) = name
-        .chars()
-        .find(|&c| c == '/' || c == '\\' || c.is_control())
-    {
-        return Err(fail(format!(
-            "the name contains {c:?}; it must be a plain file name"
-        )));
-    }
+    validate_name(&drone.name)?;
+    let fail = |message: String| invalid(&drone.name, message);
     let n = drone.times_ms.len();
     if drone.positions.len() != n || drone.colours.len() != n {
         return Err(fail(format!(
@@ -161,41 +138,214 @@ pub fn validate_drone(drone: &SampledDrone) -> Result<()> {
     Ok(())
 }
 
-/// Validates every drone ([`validate_drone`]), unique names, and what the reader's
-/// default caps allow; returns the drones in natural order of their names.
-fn checked_order<'a>(drones: &'a [SampledDrone], origin: &str) -> Result<Vec<&'a SampledDrone>> {
-    if drones.is_empty() {
+/// Checks that a drone name is a plain file name the reader gives back: not empty,
+/// no `/`, `\` or control characters, not starting with `.`, at most
+/// [`MAX_NAME_BYTES`].
+pub fn validate_name(name: &str) -> Result<()> {
+    let fail = |message: String| invalid(name, message);
+    if name.is_empty() {
+        return Err(fail("the name is empty".into()));
+    }
+    if name.len() > MAX_NAME_BYTES {
+        return Err(fail(format!(
+            "the name is {} bytes, over the cap of {MAX_NAME_BYTES}",
+            name.len()
+        )));
+    }
+    if name.starts_with('.') {
+        return Err(fail(
+            "a name starting with `.` would be read as a hidden file".into(),
+        ));
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|&c| c == '/' || c == '\\' || c.is_control())
+    {
+        return Err(fail(format!(
+            "the name contains {c:?}; it must be a plain file name"
+        )));
+    }
+    Ok(())
+}
+
+fn invalid(name: &str, message: String) -> SkybrushError {
+    SkybrushError::InvalidDrone {
+        file: format!("{name}.csv"),
+        name: name.to_owned(),
+        message,
+    }
+}
+
+/// A show the writer takes one drone at a time ([`write_zip_to`],
+/// [`write_zip_streamed`]): each drone is sampled when its turn comes, formatted,
+/// compressed into the archive and dropped, so the whole show's samples are never held
+/// at once. `Sync`, because drones are sampled on the threads of the caller's
+/// [`Workers`].
+pub trait DroneSamples: Sync {
+    /// Number of drones.
+    fn drones(&self) -> usize;
+    /// Name of drone i (0 ≤ i < `drones()`), known before it is sampled: the entries
+    /// are written in natural order of the names.
+    fn name(&self, i: usize) -> &str;
+    /// The samples of drone i, named [`DroneSamples::name`].
+    fn sample(&self, i: usize) -> Cow<'_, SampledDrone>;
+}
+
+/// Drones already sampled, in memory.
+impl DroneSamples for [SampledDrone] {
+    fn drones(&self) -> usize {
+        self.len()
+    }
+    fn name(&self, i: usize) -> &str {
+        &self[i].name
+    }
+    fn sample(&self, i: usize) -> Cow<'_, SampledDrone> {
+        Cow::Borrowed(&self[i])
+    }
+}
+
+/// A [`Show`] sampled every 1/fps s from 0 to its end, plus the last instant
+/// ([`sample_times_ms`]), drone by drone: [`Show::to_samples`] one drone at a time.
+#[derive(Debug, Clone)]
+pub struct ShowSamples<'a> {
+    show: &'a Show,
+    times_ms: Vec<u64>,
+}
+
+impl<'a> ShowSamples<'a> {
+    /// `show` sampled at `fps` frames per second.
+    pub fn new(show: &'a Show, fps: f64) -> Self {
+        Self {
+            show,
+            times_ms: sample_times_ms(show.duration_s, fps),
+        }
+    }
+
+    /// The sample times of every drone, ms.
+    pub fn times_ms(&self) -> &[u64] {
+        &self.times_ms
+    }
+}
+
+impl DroneSamples for ShowSamples<'_> {
+    fn drones(&self) -> usize {
+        self.show.drones.len()
+    }
+    fn name(&self, i: usize) -> &str {
+        &self.show.drones[i].name
+    }
+    fn sample(&self, i: usize) -> Cow<'_, SampledDrone> {
+        Cow::Owned(self.show.sample_drone(i, &self.times_ms))
+    }
+}
+
+/// Checks the names (`check(i)` on each drone, in drone order, and unique names) and
+/// what the reader's default caps allow; returns the drone indices in natural order of
+/// their names.
+fn checked_order<S: DroneSamples + ?Sized>(
+    show: &S,
+    origin: &str,
+    check: impl Fn(usize) -> Result<()>,
+) -> Result<Vec<usize>> {
+    let n = show.drones();
+    if n == 0 {
         return Err(SkybrushError::NoCsv {
             file: origin.to_owned(),
         });
     }
-    if drones.len() > MAX_ENTRIES {
+    if n > MAX_ENTRIES {
         return Err(SkybrushError::TooLarge {
             file: origin.to_owned(),
             what: Limit::Entries,
-            found: drones.len() as u64,
+            found: n as u64,
             limit: MAX_ENTRIES as u64,
         });
     }
     let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
-    for (i, drone) in drones.iter().enumerate() {
-        validate_drone(drone)?;
-        if let Some(first) = seen.insert(&drone.name, i) {
+    for i in 0..n {
+        check(i)?;
+        if let Some(first) = seen.insert(show.name(i), i) {
             return Err(SkybrushError::DuplicateName {
                 file: origin.to_owned(),
-                name: drone.name.clone(),
+                name: show.name(i).to_owned(),
                 first: format!("drone {first}"),
                 second: format!("drone {i}"),
             });
         }
     }
-    let mut ordered: Vec<&SampledDrone> = drones.iter().collect();
-    ordered.sort_by(|a, b| natural_cmp(&a.name, &b.name));
+    let mut ordered: Vec<usize> = (0..n).collect();
+    ordered.sort_by(|&a, &b| natural_cmp(show.name(a), show.name(b)));
     Ok(ordered)
 }
 
-fn write_archive<W: Write + Seek>(writer: W, ordered: &[&SampledDrone], origin: &str) -> Result<W> {
-    let zip_error = |e: zip::result::ZipError| match e {
+/// Drones sampled, formatted and compressed per job of a batch: enough to keep the
+/// threads busy, few enough that a batch's compressed entries stay small (about 45 kB
+/// each for a 20-minute drone at 4 fps).
+const DRONES_PER_JOB: usize = 4;
+
+/// Everything that could vary between runs or machines is fixed: timestamp (1980-01-01
+/// 00:00, the DOS epoch), host system, permissions, level.
+fn entry_options() -> SimpleFileOptions {
+    SimpleFileOptions::default()
+        .compression_method(CompressionMethod::Deflated)
+        // miniz_oxide level 2: 8x faster than level 6 on these rows (64 vs 7 MB/s of
+        // CSV) for an archive 4 % larger.
+        .compression_level(Some(DEFLATE_LEVEL))
+        .last_modified_time(DateTime::default())
+        .system(System::Unix)
+        .unix_permissions(0o644)
+}
+
+/// One drone's entry, compressed; `None` when its CSV is over the reader's cap of an
+/// entry (refused in order, with the running total).
+struct Compressed {
+    entry: String,
+    name: String,
+    csv_bytes: u64,
+    file: Option<PreparedZipFile>,
+}
+
+/// Drone i sampled, checked (unless `checked` already), formatted and compressed.
+fn compress_drone<S: DroneSamples + ?Sized>(
+    show: &S,
+    i: usize,
+    checked: bool,
+    origin: &str,
+) -> Result<Compressed> {
+    let drone = show.sample(i);
+    let name = show.name(i);
+    if !checked {
+        validate_drone(&drone)?;
+        if drone.name != name {
+            return Err(invalid(
+                name,
+                format!("its samples are named `{}`", drone.name),
+            ));
+        }
+    }
+    let mut text = String::new();
+    push_drone_csv(&mut text, &drone);
+    drop(drone);
+    let entry = format!("{name}.csv");
+    let csv_bytes = text.len() as u64;
+    let file = if csv_bytes > MAX_ENTRY_BYTES {
+        None
+    } else {
+        Some(
+            PreparedZipFile::from_data(&entry, entry_options(), text.as_bytes())
+                .map_err(|e| zip_error(origin, e))?,
+        )
+    };
+    Ok(Compressed {
+        entry,
+        name: name.to_owned(),
+        csv_bytes,
+        file,
+    })
+}
+
+fn zip_error(origin: &str, e: zip::result::ZipError) -> SkybrushError {
+    match e {
         zip::result::ZipError::Io(source) => SkybrushError::Io {
             file: origin.to_owned(),
             reason: source,
@@ -204,51 +354,65 @@ fn write_archive<W: Write + Seek>(writer: W, ordered: &[&SampledDrone], origin: 
             file: origin.to_owned(),
             reason: io::Error::other(other),
         },
-    };
-    let io_error = |source: io::Error| SkybrushError::Io {
-        file: origin.to_owned(),
-        reason: source,
-    };
-    // Everything that could vary between runs or machines is fixed: timestamp
-    // (1980-01-01 00:00, the DOS epoch), host system, permissions, level.
-    let options = SimpleFileOptions::default()
-        .compression_method(CompressionMethod::Deflated)
-        // miniz_oxide level 2: 8x faster than level 6 on these rows (64 vs 7 MB/s of
-        // CSV) for an archive 4 % larger.
-        .compression_level(Some(DEFLATE_LEVEL))
-        .last_modified_time(DateTime::default())
-        .system(System::Unix)
-        .unix_permissions(0o644);
-    let mut zip = ZipWriter::new(writer);
-    let mut text = String::new();
-    let mut total: u64 = 0;
-    for drone in ordered {
-        push_drone_csv(&mut text, drone);
-        let entry = format!("{}.csv", drone.name);
-        let size = text.len() as u64;
-        total = total.saturating_add(size);
-        if size > MAX_ENTRY_BYTES || total > MAX_TOTAL_BYTES {
-            return Err(SkybrushError::InvalidDrone {
-                file: entry,
-                name: drone.name.clone(),
-                message: format!(
-                    "its CSV ({size} bytes, {total} so far) is over the reader's caps \
-                     ({MAX_ENTRY_BYTES} per entry, {MAX_TOTAL_BYTES} in all)"
-                ),
-            });
-        }
-        zip.start_file(entry, options).map_err(zip_error)?;
-        zip.write_all(text.as_bytes()).map_err(io_error)?;
     }
-    zip.finish().map_err(zip_error)
+}
+
+/// Writes the archive of `show`'s drones in `ordered` order: batches of drones are
+/// sampled, formatted and compressed on `workers`, then appended in order, so only a
+/// batch is held at once and the bytes do not depend on the threads. `checked`: the
+/// samples were validated already.
+fn write_archive<W: Write + Seek, S: DroneSamples + ?Sized>(
+    writer: W,
+    show: &S,
+    ordered: &[usize],
+    checked: bool,
+    origin: &str,
+    workers: Workers<'_>,
+) -> Result<W> {
+    let mut zip = ZipWriter::new(writer);
+    let mut total: u64 = 0;
+    let batch = workers.threads() * DRONES_PER_JOB;
+    for drones in ordered.chunks(batch) {
+        let compressed = workers.map(drones.len(), |k| {
+            compress_drone(show, drones[k], checked, origin)
+        });
+        for c in compressed {
+            let c = c?;
+            total = total.saturating_add(c.csv_bytes);
+            let file = match c.file {
+                Some(file) if total <= MAX_TOTAL_BYTES => file,
+                _ => {
+                    return Err(SkybrushError::InvalidDrone {
+                        file: c.entry,
+                        name: c.name,
+                        message: format!(
+                            "its CSV ({} bytes, {total} so far) is over the reader's caps \
+                             ({MAX_ENTRY_BYTES} per entry, {MAX_TOTAL_BYTES} in all)",
+                            c.csv_bytes
+                        ),
+                    });
+                }
+            };
+            zip.add_prepared_file(file)
+                .map_err(|e| zip_error(origin, e))?;
+        }
+    }
+    zip.finish().map_err(|e| zip_error(origin, e))
 }
 
 /// The bytes of a Skybrush zipped-CSV show: deterministic (same drones, same bytes),
 /// entries `<name>.csv` at the root in natural order of the names. Refuses invalid
 /// drones ([`validate_drone`]), duplicate names and an empty show.
 pub fn zip_bytes(drones: &[SampledDrone]) -> Result<Vec<u8>> {
-    let ordered = checked_order(drones, "(in memory)")?;
-    let cursor = write_archive(io::Cursor::new(Vec::new()), &ordered, "(in memory)")?;
+    let ordered = checked_order(drones, "(in memory)", |i| validate_drone(&drones[i]))?;
+    let cursor = write_archive(
+        io::Cursor::new(Vec::new()),
+        drones,
+        &ordered,
+        true,
+        "(in memory)",
+        Workers::Here,
+    )?;
     Ok(cursor.into_inner())
 }
 
@@ -258,15 +422,62 @@ pub fn zip_bytes(drones: &[SampledDrone]) -> Result<Vec<u8>> {
 /// (absent, or its old file).
 pub fn write_zip(path: &Path, drones: &[SampledDrone]) -> Result<()> {
     let origin = path.display().to_string();
+    // Validate before touching the disk.
+    let ordered = checked_order(drones, &origin, |i| validate_drone(&drones[i]))?;
+    write_file(path, drones, &ordered, true, Workers::Here)
+}
+
+/// The archive [`zip_bytes`] would give for the drones of `show`, written into
+/// `writer` one drone at a time on `workers` (the same bytes on any): the names are
+/// checked first ([`validate_name`], unique), each drone's samples as it is written
+/// ([`validate_drone`]). Memory: a few drones per thread, and what `writer` keeps.
+/// `origin` names the destination in errors.
+pub fn write_zip_to<W: Write + Seek, S: DroneSamples + ?Sized>(
+    writer: W,
+    show: &S,
+    origin: &str,
+    workers: Workers<'_>,
+) -> Result<W> {
+    let ordered = checked_order(show, origin, |i| validate_name(show.name(i)))?;
+    write_archive(writer, show, &ordered, false, origin, workers)
+}
+
+/// [`write_zip_to`] into `path`, atomically as [`write_zip`]: the archive grows at
+/// `<path>.partial` and takes its name only once complete and on disk. A drone refused
+/// midway (or any error) removes the partial file and leaves `path` as it was; names
+/// are checked before the disk is touched.
+pub fn write_zip_streamed<S: DroneSamples + ?Sized>(
+    path: &Path,
+    show: &S,
+    workers: Workers<'_>,
+) -> Result<()> {
+    let origin = path.display().to_string();
+    let ordered = checked_order(show, &origin, |i| validate_name(show.name(i)))?;
+    write_file(path, show, &ordered, false, workers)
+}
+
+fn write_file<S: DroneSamples + ?Sized>(
+    path: &Path,
+    show: &S,
+    ordered: &[usize],
+    checked: bool,
+    workers: Workers<'_>,
+) -> Result<()> {
+    let origin = path.display().to_string();
     let io_error = |(at, source): (PathBuf, io::Error)| SkybrushError::Io {
         file: at.display().to_string(),
         reason: source,
     };
-    // Validate before touching the disk.
-    let ordered = checked_order(drones, &origin)?;
     let file = AtomicFile::create(path).map_err(io_error)?;
     let partial = file.partial().to_path_buf();
-    let buffered = write_archive(BufWriter::new(file), &ordered, &origin)?;
+    let buffered = write_archive(
+        BufWriter::new(file),
+        show,
+        ordered,
+        checked,
+        &origin,
+        workers,
+    )?;
     let file = buffered
         .into_inner()
         .map_err(|e| io_error((partial, e.into_error())))?;
@@ -277,14 +488,184 @@ pub fn write_zip(path: &Path, drones: &[SampledDrone]) -> Result<()> {
 mod tests {
     //! Contract: the writer's format is Studio-like and deterministic, it refuses what the
     //! reader would refuse, writes atomically, and write → read → write is byte-identical
-    //! with identical samples.
+    //! with identical samples; the streamed writer gives the bytes of the whole-file
+    //! writer it replaced (`whole_file_zip`), on any number of threads, and a drone refused
+    //! midway leaves nothing behind.
 
     use super::*;
     use crate::skybrush::tests::{FIXTURE, drone};
     use crate::skybrush::{read_zip, read_zip_bytes};
     use proptest::prelude::*;
     use std::fs;
+    use swarmshow_core::show::design::{Design, FormationFiles, compile};
+    use swarmshow_core::show::storyboard::Storyboard;
     use zip::ZipArchive;
+
+    /// The whole-file writer as it was before the streamed one: every drone's CSV
+    /// through `ZipWriter::start_file` and `write_all`, in natural order. The reference
+    /// the streamed writer's bytes are compared with.
+    fn whole_file_zip(drones: &[SampledDrone]) -> Vec<u8> {
+        let mut ordered: Vec<&SampledDrone> = drones.iter().collect();
+        ordered.sort_by(|a, b| natural_cmp(&a.name, &b.name));
+        let options = SimpleFileOptions::default()
+            .compression_method(CompressionMethod::Deflated)
+            .compression_level(Some(DEFLATE_LEVEL))
+            .last_modified_time(DateTime::default())
+            .system(System::Unix)
+            .unix_permissions(0o644);
+        let mut zip = ZipWriter::new(io::Cursor::new(Vec::new()));
+        let mut text = String::new();
+        for drone in ordered {
+            push_drone_csv(&mut text, drone);
+            zip.start_file(format!("{}.csv", drone.name), options)
+                .unwrap();
+            zip.write_all(text.as_bytes()).unwrap();
+        }
+        zip.finish().unwrap().into_inner()
+    }
+
+    fn pool(threads: usize) -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    }
+
+    /// `config/shows/small.toml` designed: 16 drones, three formations, about 75 s.
+    fn small_show() -> Show {
+        let text = include_str!("../../../../config/shows/small.toml");
+        let board = Storyboard::from_toml(text, "small.toml").unwrap();
+        let Design { show, .. } = compile(
+            &board,
+            &FormationFiles::new(),
+            Workers::Here,
+            &mut |_, _| {},
+        )
+        .unwrap();
+        show
+    }
+
+    #[test]
+    fn the_streamed_zip_of_a_show_is_the_whole_file_zip() {
+        let show = small_show();
+        for fps in [4.0, 25.0] {
+            let whole = whole_file_zip(&show.to_samples(fps));
+            assert_eq!(
+                zip_bytes(&show.to_samples(fps)).unwrap(),
+                whole,
+                "{fps} fps"
+            );
+            let samples = ShowSamples::new(&show, fps);
+            for threads in [1, 2, 3] {
+                let pool = pool(threads);
+                let streamed = write_zip_to(
+                    io::Cursor::new(Vec::new()),
+                    &samples,
+                    "(test)",
+                    Workers::Pool(&pool),
+                )
+                .unwrap()
+                .into_inner();
+                assert!(
+                    streamed == whole,
+                    "{fps} fps, {threads} threads: the streamed zip differs"
+                );
+            }
+            let here = write_zip_to(io::Cursor::new(Vec::new()), &samples, "t", Workers::Here)
+                .unwrap()
+                .into_inner();
+            assert!(here == whole, "{fps} fps on the calling thread");
+        }
+        let dir = temp_dir("streamed");
+        let path = dir.join("show.zip");
+        let pool = pool(2);
+        write_zip_streamed(&path, &ShowSamples::new(&show, 4.0), Workers::Pool(&pool)).unwrap();
+        let whole = whole_file_zip(&show.to_samples(4.0));
+        assert!(fs::read(&path).unwrap() == whole);
+        assert!(read_zip(&path).unwrap() == read_zip_bytes(&whole, "whole").unwrap());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Drones sampled on demand; drone `bad` comes out with times that go back.
+    struct Lazy {
+        names: Vec<String>,
+        bad: Option<usize>,
+        misnamed: Option<usize>,
+    }
+
+    impl DroneSamples for Lazy {
+        fn drones(&self) -> usize {
+            self.names.len()
+        }
+        fn name(&self, i: usize) -> &str {
+            &self.names[i]
+        }
+        fn sample(&self, i: usize) -> Cow<'_, SampledDrone> {
+            let mut d = drone(&self.names[i], 5);
+            if self.bad == Some(i) {
+                d.times_ms[3] = d.times_ms[2];
+            }
+            if self.misnamed == Some(i) {
+                d.name = "someone else".into();
+            }
+            Cow::Owned(d)
+        }
+    }
+
+    #[test]
+    fn a_drone_refused_midway_leaves_the_old_file_and_no_partial() {
+        let dir = temp_dir("midway");
+        let path = dir.join("show.zip");
+        let names: Vec<String> = (1..=40).map(|i| format!("Drone {i}")).collect();
+        let good = Lazy {
+            names: names.clone(),
+            bad: None,
+            misnamed: None,
+        };
+        let pool = pool(2);
+        write_zip_streamed(&path, &good, Workers::Pool(&pool)).unwrap();
+        let before = fs::read(&path).unwrap();
+        let in_memory: Vec<SampledDrone> = (0..40).map(|i| good.sample(i).into_owned()).collect();
+        assert!(before == whole_file_zip(&in_memory));
+        for (bad, misnamed, what) in [
+            (Some(30), None, "sample 3: time"),
+            (None, Some(25), "named `someone else`"),
+        ] {
+            let show = Lazy {
+                names: names.clone(),
+                bad,
+                misnamed,
+            };
+            let err = write_zip_streamed(&path, &show, Workers::Pool(&pool)).unwrap_err();
+            let drone = format!("Drone {}", bad.or(misnamed).unwrap() + 1);
+            assert!(
+                matches!(&err, SkybrushError::InvalidDrone { name, message, .. }
+                    if *name == drone && message.contains(what)),
+                "{err:?}"
+            );
+            assert!(fs::read(&path).unwrap() == before, "the old file stands");
+        }
+        // Bad names are refused before the disk is touched.
+        let mut dup = names.clone();
+        dup[7] = "Drone 3".into();
+        let show = Lazy {
+            names: dup,
+            bad: None,
+            misnamed: None,
+        };
+        let never = dir.join("never.zip");
+        let err = write_zip_streamed(&never, &show, Workers::Here).unwrap_err();
+        assert!(
+            matches!(err, SkybrushError::DuplicateName { .. }),
+            "{err:?}"
+        );
+        let listing: Vec<_> = fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert_eq!(listing, ["show.zip"]);
+        fs::remove_dir_all(&dir).unwrap();
+    }
 
     fn temp_dir(test: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("skybrush-{test}-{}", std::process::id()));
@@ -297,6 +678,7 @@ mod tests {
     fn fixture_round_trip_is_stable() {
         let drones = read_zip_bytes(FIXTURE, "fixture").unwrap();
         let first = zip_bytes(&drones).unwrap();
+        assert!(first == whole_file_zip(&drones));
         let again = read_zip_bytes(&first, "first").unwrap();
         assert_eq!(
             again, drones,
@@ -415,6 +797,8 @@ mod tests {
             })
             .collect();
         let bytes = zip_bytes(&drones).unwrap();
+        // Over 65,535 entries: ZIP64 end records, the same as the whole-file writer's.
+        assert!(bytes == whole_file_zip(&drones));
         let back = read_zip_bytes(&bytes, "many.zip").unwrap();
         assert_eq!(back.len(), drones.len());
         assert_eq!(back, drones);
@@ -450,12 +834,14 @@ mod tests {
     }
 
     proptest! {
-        /// Property "round trip": for any show, write → read → write is byte-identical,
+        /// Property "round trip": for any show, the bytes are the whole-file writer's
+        /// and write → read → write is byte-identical,
         /// the second read gives the first read's samples, times and colours are exact,
         /// positions are within half a millimetre, and drones come back in natural order.
         #[test]
         fn round_trip(show in arb_show()) {
             let first = zip_bytes(&show).unwrap();
+            prop_assert!(first == whole_file_zip(&show), "not the whole-file writer's bytes");
             let read = read_zip_bytes(&first, "p").unwrap();
             let second = zip_bytes(&read).unwrap();
             prop_assert_eq!(&first, &second);
