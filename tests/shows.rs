@@ -181,7 +181,8 @@ fn the_same_storyboard_gives_the_same_bytes() {
     assert!(za == zb, "two compilations of one storyboard differ");
 }
 
-/// write → read → write gives identical files, and reading gives the written samples.
+/// write → read → write gives identical files, and reading gives the written samples;
+/// the streamed write (on any threads) gives the bytes of the samples held whole.
 #[test]
 fn skybrush_round_trip_is_byte_identical() {
     let tmp = TempDir::new("show-roundtrip");
@@ -189,7 +190,20 @@ fn skybrush_round_trip_is_byte_identical() {
     let d = design_file(&example(), Workers::Here, &mut no_progress()).expect("compiles");
     let first = tmp.0.join("first.zip");
     let second = tmp.0.join("second.zip");
-    swarmshow::show::files::write_skybrush(&d.show, &first, 4.0).expect("write");
+    let pooled = tmp.0.join("pooled.zip");
+    swarmshow::show::files::write_skybrush(&d.show, &first, 4.0, Workers::Here).expect("write");
+    let pool = worker_pool().expect("worker threads");
+    swarmshow::show::files::write_skybrush(&d.show, &pooled, 4.0, Workers::Pool(&pool))
+        .expect("write");
+    let whole = zip_bytes(&d.show.to_samples(4.0)).expect("zip");
+    assert!(
+        std::fs::read(&first).expect("read") == whole,
+        "streamed != whole"
+    );
+    assert!(
+        std::fs::read(&pooled).expect("read") == whole,
+        "on a pool != whole"
+    );
     let read = read_zip(&first).expect("read back");
     assert_eq!(read.len(), d.show.drones.len());
     let again = Show::from_samples("again", &read).expect("a show");
@@ -205,7 +219,7 @@ fn skybrush_round_trip_is_byte_identical() {
             );
         }
     }
-    swarmshow::show::files::write_skybrush(&again, &second, 4.0).expect("write");
+    swarmshow::show::files::write_skybrush(&again, &second, 4.0, Workers::Here).expect("write");
     let (a, b) = (
         std::fs::read(&first).expect("read"),
         std::fs::read(&second).expect("read"),

@@ -61,7 +61,7 @@ pub fn design(args: DesignArgs) -> Result<ExitCode> {
     println!("{report}");
     let out = output.unwrap_or_else(|| show_files::default_output(&d.show));
     refuse_over(&out, &inputs)?;
-    show_files::write_skybrush(&d.show, &out, fps)?;
+    show_files::write_skybrush(&d.show, &out, fps, workers)?;
     let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
     println!(
         "written           {} ({} drones at {fps} fps, {:.1} kB)",

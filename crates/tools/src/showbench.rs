@@ -32,7 +32,8 @@ pub struct ShowBench {
     pub check_s: f64,
     /// Frames checked.
     pub frames: u64,
-    /// Sampling at 4 fps and writing the Skybrush zip in memory, s.
+    /// Writing the Skybrush zip at 4 fps as `design` writes it (streamed, on the same
+    /// workers), into a sink that only counts the bytes (no disk), s.
     pub write_s: f64,
     /// Size of the zip, bytes.
     pub zip_bytes: usize,
@@ -42,6 +43,39 @@ pub struct ShowBench {
     pub staggered: usize,
     /// Whether the show passed the check.
     pub passed: bool,
+}
+
+/// A seekable sink that keeps nothing but the length of what was written: the
+/// benchmark's zip is measured, not stored (427 MB for 10,000 drones).
+#[derive(Debug, Default)]
+struct ByteCount {
+    position: u64,
+    len: u64,
+}
+
+impl std::io::Write for ByteCount {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.position += buf.len() as u64;
+        self.len = self.len.max(self.position);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl std::io::Seek for ByteCount {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        let target = match to {
+            std::io::SeekFrom::Start(p) => Some(p),
+            std::io::SeekFrom::End(d) => self.len.checked_add_signed(d),
+            std::io::SeekFrom::Current(d) => self.position.checked_add_signed(d),
+        };
+        self.position = target.ok_or_else(|| {
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, "seek before the start")
+        })?;
+        Ok(self.position)
+    }
 }
 
 /// The most nearly square rows × cols = n (rows ≤ cols).
@@ -123,7 +157,8 @@ pub fn measure(n: usize, workers: Workers<'_>) -> Result<ShowBench, ShowError> {
     let report = check::check(&show, &show.limits, 4.0, workers, &mut |_, _| {})?;
     let check_s = started.elapsed().as_secs_f64();
     let started = Instant::now();
-    let zip = skybrush::zip_bytes(&show.to_samples(4.0))?;
+    let samples = skybrush::ShowSamples::new(&show, 4.0);
+    let zip = skybrush::write_zip_to(ByteCount::default(), &samples, "bench", workers)?;
     let write_s = started.elapsed().as_secs_f64();
     let worst_assignment_factor = entries
         .iter()
@@ -145,7 +180,7 @@ pub fn measure(n: usize, workers: Workers<'_>) -> Result<ShowBench, ShowError> {
         check_s,
         frames: report.frames,
         write_s,
-        zip_bytes: zip.len(),
+        zip_bytes: zip.len as usize,
         worst_assignment_factor,
         staggered: entries.iter().map(|e| e.staggered).sum(),
         passed: report.passed(),

@@ -285,13 +285,21 @@ fn ensure_parent(path: &Path) -> Result<(), ShowError> {
     }
 }
 
-/// Most samples (drones × sample times) a Skybrush zip is written with: 2·10⁸, about
-/// 7 GB while they are held; a 10,000-drone show of 20 minutes at 4 fps is 4.8·10⁷.
+/// Most samples (drones × sample times) a Skybrush zip is written with: 2·10⁸ (about
+/// 9 GB of CSV before compression); a 10,000-drone show of 20 minutes at 4 fps is 4.8·10⁷.
 pub const MAX_WRITTEN_SAMPLES: f64 = 2e8;
 
 /// Write a show as a Skybrush zipped CSV sampled at `fps`, refusing (before sampling) a
-/// show that would make more than [`MAX_WRITTEN_SAMPLES`] samples.
-pub fn write_skybrush(show: &Show, path: &Path, fps: f64) -> Result<(), ShowError> {
+/// show that would make more than [`MAX_WRITTEN_SAMPLES`] samples. Streamed: the drones
+/// are sampled, formatted and compressed a few at a time on `workers`, never the whole
+/// show at once; the archive takes its name only once complete
+/// ([`skybrush::write_zip_streamed`]).
+pub fn write_skybrush(
+    show: &Show,
+    path: &Path,
+    fps: f64,
+    workers: Workers<'_>,
+) -> Result<(), ShowError> {
     validate_fps("--fps", fps)?;
     let per_drone = (show.duration_s * fps).floor() + 2.0;
     let samples = per_drone * show.drones.len() as f64;
@@ -308,7 +316,8 @@ pub fn write_skybrush(show: &Show, path: &Path, fps: f64) -> Result<(), ShowErro
         });
     }
     ensure_parent(path)?;
-    skybrush::write_zip(path, &show.to_samples(fps)).map_err(|e| ShowError::Write {
+    let samples = skybrush::ShowSamples::new(show, fps);
+    skybrush::write_zip_streamed(path, &samples, workers).map_err(|e| ShowError::Write {
         path: path.display().to_string(),
         reason: e.to_string(),
     })
@@ -345,21 +354,19 @@ pub fn check_run(
 }
 
 /// Write the flown (or, with `designed`, the designed) show of a run directory as a
-/// Skybrush zipped CSV sampled at `fps`, with the LED colours.
+/// Skybrush zipped CSV sampled at `fps`, with the LED colours; streamed one drone at a
+/// time, as [`write_skybrush`]. The number of drones written.
 pub fn export_run(dir: &Path, out: &Path, fps: f64, designed: bool) -> Result<usize, ShowError> {
+    use skybrush::DroneSamples;
     validate_fps("--fps", fps)?;
     let flown = crate::show::flown::FlownShow::from_run(dir)?;
-    let samples = if designed {
-        flown.designed_samples(fps)
-    } else {
-        flown.to_samples(fps)
-    };
+    let samples = flown.samples(fps, designed);
     ensure_parent(out)?;
-    skybrush::write_zip(out, &samples).map_err(|e| ShowError::Write {
+    skybrush::write_zip_streamed(out, &samples, Workers::Here).map_err(|e| ShowError::Write {
         path: out.display().to_string(),
         reason: e.to_string(),
     })?;
-    Ok(samples.len())
+    Ok(samples.drones())
 }
 
 /// The JSON of `check RUN_DIR`: the check report's keys plus `drift`.
@@ -484,7 +491,7 @@ mod tests {
             duration_s: 86_400.0,
         };
         let out = std::env::temp_dir().join(format!("swarmshow-big-{}.zip", std::process::id()));
-        match write_skybrush(&show, &out, 50.0) {
+        match write_skybrush(&show, &out, 50.0, Workers::Here) {
             Err(ShowError::Invalid { field, message }) => {
                 assert_eq!(field, "--fps");
                 assert!(message.contains("4320002000 samples"), "{message}");

@@ -9,6 +9,7 @@
 //! show firmware flags a drone that drifts more than 3 m from its planned position.
 
 use crate::show::fly::ShowFile;
+use std::borrow::Cow;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -18,6 +19,7 @@ use crate::show::files::ShowError;
 use crate::show::fly::{ShowFlight, Takeover};
 use swarmshow_core::Vec3;
 use swarmshow_core::show::check::{Kinematics, ShowFrames};
+use swarmshow_formats::skybrush::{DroneSamples, SampledDrone};
 
 /// The drift limit of show firmware, m.
 pub const FIRMWARE_DRIFT_LIMIT_M: f64 = 3.0;
@@ -450,49 +452,104 @@ impl FlownShow {
 impl FlownShow {
     /// The flight as Skybrush samples at `fps`: each drone's recorded position and
     /// LED colour at the last recorded frame at or before each sample time.
-    pub fn to_samples(&self, fps: f64) -> Vec<swarmshow_formats::skybrush::SampledDrone> {
-        let times = swarmshow_core::show::sample_times_ms(self.duration_s(), fps);
-        let frames: Vec<usize> = times
-            .iter()
-            .map(|&ms| self.frame_at(ms as f64 / 1000.0))
-            .collect();
-        (0..self.design.len())
-            .map(|i| swarmshow_formats::skybrush::SampledDrone {
-                name: self.design.names[i].clone(),
-                times_ms: times.clone(),
-                positions: frames
-                    .iter()
-                    .map(|&k| {
-                        let p = self.positions[k][i];
-                        [p.x, p.y, p.z]
-                    })
-                    .collect(),
-                colours: frames.iter().map(|&k| self.leds[k][i]).collect(),
-            })
-            .collect()
+    pub fn to_samples(&self, fps: f64) -> Vec<SampledDrone> {
+        self.samples(fps, false).all()
     }
 
     /// The designed show the run flew, as Skybrush samples at `fps`.
-    pub fn designed_samples(&self, fps: f64) -> Vec<swarmshow_formats::skybrush::SampledDrone> {
-        let d = &self.design;
-        let times = swarmshow_core::show::sample_times_ms(d.duration_s, fps);
-        (0..d.len())
-            .map(|i| swarmshow_formats::skybrush::SampledDrone {
-                name: d.names[i].clone(),
-                times_ms: times.clone(),
-                positions: times
+    pub fn designed_samples(&self, fps: f64) -> Vec<SampledDrone> {
+        self.samples(fps, true).all()
+    }
+
+    /// [`Self::to_samples`] (or, `designed`, [`Self::designed_samples`]) one drone at
+    /// a time, for the streamed Skybrush writer.
+    pub fn samples(&self, fps: f64, designed: bool) -> FlownSamples<'_> {
+        if designed {
+            FlownSamples {
+                flown: self,
+                times_ms: swarmshow_core::show::sample_times_ms(self.design.duration_s, fps),
+                frames: None,
+            }
+        } else {
+            let times_ms = swarmshow_core::show::sample_times_ms(self.duration_s(), fps);
+            let frames = times_ms
+                .iter()
+                .map(|&ms| self.frame_at(ms as f64 / 1000.0))
+                .collect();
+            FlownSamples {
+                flown: self,
+                times_ms,
+                frames: Some(frames),
+            }
+        }
+    }
+}
+
+/// A run's flight (or its design) as Skybrush samples, drone by drone
+/// ([`FlownShow::samples`]).
+#[derive(Debug, Clone)]
+pub struct FlownSamples<'a> {
+    flown: &'a FlownShow,
+    times_ms: Vec<u64>,
+    /// The recorded frame of each sample time; `None`: the design is sampled.
+    frames: Option<Vec<usize>>,
+}
+
+impl FlownSamples<'_> {
+    fn drone(&self, i: usize) -> SampledDrone {
+        let f = self.flown;
+        let (positions, colours) = match &self.frames {
+            Some(frames) => (
+                frames
                     .iter()
-                    .map(|&ms| {
-                        let p = d.tracks[i].eval(ms as f64 / 1000.0).p;
+                    .map(|&k| {
+                        let p = f.positions[k][i];
                         [p.x, p.y, p.z]
                     })
                     .collect(),
-                colours: times
-                    .iter()
-                    .map(|&ms| d.colour(i, ms as f64 / 1000.0))
-                    .collect(),
-            })
+                frames.iter().map(|&k| f.leds[k][i]).collect(),
+            ),
+            None => {
+                let d = &f.design;
+                (
+                    self.times_ms
+                        .iter()
+                        .map(|&ms| {
+                            let p = d.tracks[i].eval(ms as f64 / 1000.0).p;
+                            [p.x, p.y, p.z]
+                        })
+                        .collect(),
+                    self.times_ms
+                        .iter()
+                        .map(|&ms| d.colour(i, ms as f64 / 1000.0))
+                        .collect(),
+                )
+            }
+        };
+        SampledDrone {
+            name: f.design.names[i].clone(),
+            times_ms: self.times_ms.clone(),
+            positions,
+            colours,
+        }
+    }
+
+    fn all(&self) -> Vec<SampledDrone> {
+        (0..self.flown.design.len())
+            .map(|i| self.drone(i))
             .collect()
+    }
+}
+
+impl DroneSamples for FlownSamples<'_> {
+    fn drones(&self) -> usize {
+        self.flown.design.len()
+    }
+    fn name(&self, i: usize) -> &str {
+        &self.flown.design.names[i]
+    }
+    fn sample(&self, i: usize) -> Cow<'_, SampledDrone> {
+        Cow::Owned(self.drone(i))
     }
 }
 
