@@ -37,20 +37,20 @@ fn push_coord(out: &mut String, x: f64) {
         out.push('-');
     }
     let abs = mm.unsigned_abs();
-    let _ = write!(out, "{}", abs / 1000);
+    out.push_str(itoa::Buffer::new().format(abs / 1000));
     let frac = abs % 1000;
     if frac != 0 {
-        let digits = [frac / 100, frac / 10 % 10, frac % 10];
-        let keep = if digits[2] != 0 {
+        let digits = [frac / 100, frac / 10 % 10, frac % 10].map(|d| b'0' + d as u8);
+        let keep = if digits[2] != b'0' {
             3
-        } else if digits[1] != 0 {
+        } else if digits[1] != b'0' {
             2
         } else {
             1
         };
         out.push('.');
-        for d in &digits[..keep] {
-            out.push(char::from(b'0' + *d as u8));
+        for &d in &digits[..keep] {
+            out.push(char::from(d));
         }
     }
 }
@@ -78,13 +78,20 @@ fn push_drone_csv(out: &mut String, drone: &SampledDrone) {
         .zip(&drone.positions)
         .zip(&drone.colours)
     {
-        let _ = write!(out, "{t},");
+        // itoa: the digits `Display` gives, without the `fmt` machinery.
+        let mut digits = itoa::Buffer::new();
+        out.push_str(digits.format(*t));
+        out.push(',');
         push_coord(out, p[0]);
         out.push(',');
         push_coord(out, p[1]);
         out.push(',');
         push_coord(out, p[2]);
-        let _ = writeln!(out, ",{},{},{}", c[0], c[1], c[2]);
+        for channel in c {
+            out.push(',');
+            out.push_str(digits.format(*channel));
+        }
+        out.push('\n');
     }
 }
 
@@ -501,9 +508,61 @@ mod tests {
     use swarmshow_core::show::storyboard::Storyboard;
     use zip::ZipArchive;
 
+    /// A coordinate as the whole-file writer formatted it (`write!` of the whole
+    /// metres, then the trimmed millimetre digits).
+    fn whole_file_coord(out: &mut String, x: f64) {
+        let mm = (x * 1000.0).round();
+        if !mm.is_finite() || mm.abs() >= 1.0e15 {
+            let _ = write!(out, "{x}");
+            return;
+        }
+        let mm = mm as i64;
+        if mm < 0 {
+            out.push('-');
+        }
+        let abs = mm.unsigned_abs();
+        let _ = write!(out, "{}", abs / 1000);
+        let frac = abs % 1000;
+        if frac != 0 {
+            let digits = [frac / 100, frac / 10 % 10, frac % 10];
+            let keep = if digits[2] != 0 {
+                3
+            } else if digits[1] != 0 {
+                2
+            } else {
+                1
+            };
+            out.push('.');
+            for d in &digits[..keep] {
+                out.push(char::from(b'0' + *d as u8));
+            }
+        }
+    }
+
+    /// A drone's CSV as the whole-file writer formatted it.
+    fn whole_file_csv(out: &mut String, drone: &SampledDrone) {
+        out.clear();
+        out.push_str(CSV_HEADER);
+        out.push('\n');
+        for ((t, p), c) in drone
+            .times_ms
+            .iter()
+            .zip(&drone.positions)
+            .zip(&drone.colours)
+        {
+            let _ = write!(out, "{t},");
+            whole_file_coord(out, p[0]);
+            out.push(',');
+            whole_file_coord(out, p[1]);
+            out.push(',');
+            whole_file_coord(out, p[2]);
+            let _ = writeln!(out, ",{},{},{}", c[0], c[1], c[2]);
+        }
+    }
+
     /// The whole-file writer as it was before the streamed one: every drone's CSV
-    /// through `ZipWriter::start_file` and `write_all`, in natural order. The reference
-    /// the streamed writer's bytes are compared with.
+    /// (formatted with `write!`) through `ZipWriter::start_file` and `write_all`, in
+    /// natural order. The reference the streamed writer's bytes are compared with.
     fn whole_file_zip(drones: &[SampledDrone]) -> Vec<u8> {
         let mut ordered: Vec<&SampledDrone> = drones.iter().collect();
         ordered.sort_by(|a, b| natural_cmp(&a.name, &b.name));
@@ -516,7 +575,7 @@ mod tests {
         let mut zip = ZipWriter::new(io::Cursor::new(Vec::new()));
         let mut text = String::new();
         for drone in ordered {
-            push_drone_csv(&mut text, drone);
+            whole_file_csv(&mut text, drone);
             zip.start_file(format!("{}.csv", drone.name), options)
                 .unwrap();
             zip.write_all(text.as_bytes()).unwrap();
