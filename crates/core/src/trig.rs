@@ -152,19 +152,8 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 pub fn sin_cos3(x: [f64; 3]) -> ([f64; 3], [f64; 3]) {
     if x.iter().all(|&v| high_word(v) <= PIO4_HIGH) {
         let lanes = [x[0], x[1], x[2], 0.0];
-        let z: [f64; 4] = std::array::from_fn(|k| lanes[k] * lanes[k]);
-        let w: [f64; 4] = std::array::from_fn(|k| z[k] * z[k]);
-        let sin: [f64; 4] = std::array::from_fn(|k| {
-            let r = S2 + z[k] * (S3 + z[k] * S4) + z[k] * w[k] * (S5 + z[k] * S6);
-            lanes[k] + (z[k] * lanes[k]) * (S1 + z[k] * r)
-        });
-        let cos: [f64; 4] = std::array::from_fn(|k| {
-            let r = z[k] * (C1 + z[k] * (C2 + z[k] * C3))
-                + w[k] * w[k] * (C4 + z[k] * (C5 + z[k] * C6));
-            let hz = 0.5 * z[k];
-            let one_minus = 1.0 - hz;
-            one_minus + (((1.0 - one_minus) - hz) + (z[k] * r - lanes[k] * 0.0))
-        });
+        let sin: [f64; 4] = std::array::from_fn(|k| kernel_sin(lanes[k], 0.0, false));
+        let cos: [f64; 4] = std::array::from_fn(|k| kernel_cos(lanes[k], 0.0));
         // |x| < 2⁻²⁷·√2 is (x, 1) in `sin_cos`.
         let pick = |k: usize| {
             if high_word(x[k]) < TINY_HIGH {
